@@ -1,0 +1,16 @@
+"""camkernels: depth and index buffers of point clouds and meshes through every classical camera
+model, with a numpy reference and NVIDIA Warp kernels."""
+
+from . import conventions, geometry, reference, scenes
+from .cameras import (AffineCamera, Camera, LineCamera, LinearPushbroom, Orthographic,
+                      ParaPerspective, Pinhole, ProjectiveCamera, ScaledOrthographic,
+                      WeakPerspective)
+from .results import MeshBuffers, PointBuffers, Projection
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Camera", "Pinhole", "ProjectiveCamera", "Orthographic", "ScaledOrthographic",
+    "WeakPerspective", "ParaPerspective", "AffineCamera", "LinearPushbroom", "LineCamera",
+    "Projection", "PointBuffers", "MeshBuffers", "geometry", "conventions", "reference", "scenes",
+]

@@ -1,0 +1,121 @@
+"""The camera protocol every model follows.
+
+A camera maps world points to image coordinates in two stages, as in COLMAP's models:
+
+* ``cam_from_world``: an affine map of the world point (a matrix ``A`` acting on (X, 1)), giving
+  the model's camera coordinates (for pose-based models: ``R @ X + t``; for models given as a raw
+  matrix: the rows of that matrix);
+* ``img_from_cam``: the model's scalar formula giving pixel coordinates and depth.
+
+The Warp kernels in ``camkernels.kernels.cameras`` mirror both stages under the same names.
+"""
+
+from __future__ import annotations
+
+import abc
+from typing import Any, ClassVar
+
+import numpy as np
+
+from .. import _checks
+from ..results import Projection
+
+
+class Camera(abc.ABC):
+    """Base class of all camera models. Instances are immutable."""
+
+    #: Name of the kernel family that renders this model (one Warp specialisation per family).
+    kind: ClassVar[str]
+    #: Dimension of the world points (3; 2 for the line camera).
+    world_dim: ClassVar[int] = 3
+    #: Dimension of the image (2; 1 for the line camera).
+    image_dim: ClassVar[int] = 2
+    #: True when the pixels back-project to straight lines (``rays`` exists).
+    straight_rays: ClassVar[bool] = True
+    #: Open interval of depths the model images (besides the image-plane checks).
+    depth_domain: ClassVar[tuple[float, float]] = (0.0, float("inf"))
+
+    _frozen: bool = False
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if self._frozen:
+            raise AttributeError(f"{type(self).__name__} is immutable; build a new camera instead")
+        object.__setattr__(self, name, value)
+
+    def _freeze(self) -> None:
+        object.__setattr__(self, "_frozen", True)
+
+    # --- the two stages -----------------------------------------------------------------
+    @abc.abstractmethod
+    def linear_stage(self) -> np.ndarray:
+        """The matrix ``A`` of ``cam_from_world``: shape (m, world_dim + 1), float64."""
+
+    def cam_from_world(self, points: Any) -> np.ndarray:
+        """Camera coordinates ``A @ (X, 1)`` of world points: (N, world_dim) -> (N, m) float64."""
+        X = _checks.points_array(points, dim=self.world_dim).astype(np.float64)
+        A = self.linear_stage()
+        return X @ A[:, :-1].T + A[:, -1]
+
+    @abc.abstractmethod
+    def img_from_cam(self, cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Image coordinates and depth from camera coordinates.
+
+        Returns ``(uv, depth)``: uv (N, 2) float64 pixels (line camera (N,)), NaN where the model
+        does not image the point; depth (N,) float64 in world units.
+        """
+
+    # --- derived ------------------------------------------------------------------------
+    def project(self, points: Any, *, near: float | None = None,
+                far: float | None = None) -> Projection:
+        """Project world points.
+
+        Args:
+            points: (N, 3) float array of world points (the line camera: (N, 2)).
+            near, far: optional depth clip range, inclusive.
+
+        Returns:
+            ``Projection(uv, depth, valid)``: uv (N, 2) float64 pixels (line camera (N,)),
+            depth (N,) float64, valid (N,) bool (finite, imaged by the model, inside near/far).
+        """
+        lo, hi = _checks.near_far(near, far)
+        with np.errstate(all="ignore"):
+            uv, depth = self.img_from_cam(self.cam_from_world(points))
+        ok = np.isfinite(depth) & (depth >= lo) & (depth <= hi)
+        ok &= np.isfinite(uv) if uv.ndim == 1 else np.all(np.isfinite(uv), axis=1)
+        return Projection(uv=uv, depth=depth, valid=ok)
+
+    @abc.abstractmethod
+    def back_project(self, uv: Any, depth: Any) -> np.ndarray:
+        """The world point seen at image coordinates ``uv`` with depth ``depth``.
+
+        Args:
+            uv: (N, 2) pixels (line camera: (N,)).
+            depth: scalar or (N,) in world units.
+
+        Returns:
+            (N, world_dim) float64 world points; ``project`` maps them back to (uv, depth).
+        """
+
+    def rays(self, uv: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Viewing rays of image points, parametrised by depth: ``X(s) = origin + s * direction``
+        has depth ``s`` and projects to ``uv`` (models with ``straight_rays`` only).
+
+        Returns:
+            origin (N, world_dim) float64 (the point at depth 0) and direction (N, world_dim)
+            float64 (the change of the world point per unit of depth).
+        """
+        if not self.straight_rays:
+            raise TypeError(f"{type(self).__name__} pixels back-project to curves, not rays; "
+                            "use back_project(uv, depth)")
+        uv = _checks.image_coords(uv, "uv", self.image_dim)
+        o = self.back_project(uv, 0.0)
+        return o, self.back_project(uv, 1.0) - o
+
+    def _image_coords(self, uv: Any) -> np.ndarray:
+        return _checks.image_coords(uv, "uv", self.image_dim)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self._repr_fields()})"
+
+    def _repr_fields(self) -> str:
+        return ""

@@ -1,0 +1,282 @@
+"""Brute-force numpy reference of the mesh buffers: exact viewing-ray / triangle intersection.
+
+For every pixel centre the reference intersects that pixel's preimage (a ray for every model with
+straight rays, pushbroom included; a curve for the para-perspective camera) with every triangle
+(every segment, for the line camera) in float64 and keeps the nearest hit by
+``(depth32, face)``. Because it never projects edges, it is right for cameras whose images of
+straight edges are curves.
+
+Skipped, never hit: triangles with a non-finite vertex, degenerate (zero-area) triangles, and
+with ``cull_backfaces`` the triangles whose outward normal ``(v1 - v0) x (v2 - v0)`` (2D segments:
+``(e_y, -e_x)``) does not face the viewing direction. Hits count iff the depth is inside the
+model's domain (e.g. > 0 for central cameras) and ``near <= depth <= far``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .. import _checks, _render_args
+from ..cameras.base import Camera
+from ..cameras.paraperspective import ParaPerspective
+from ..conventions import pixel_centers
+from ..results import MeshBuffers
+
+#: Image distance (pixels) from a triangle edge under which a pixel centre counts as on the edge.
+MESH_EDGE_EPS = 1e-4
+#: Relative depth difference under which two surfaces at a pixel count as tied.
+MESH_DEPTH_RTOL = 1e-6
+_STEP = 1e-3  # pixel step of the finite differences giving barycentric gradients
+_PAIRS = 1 << 21  # (pixel, triangle) pairs evaluated at once
+
+
+def mesh_arrays(vertices: Any, faces: Any, camera: Camera) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices as float64 (V, world_dim) and faces as int64 (F, world_dim), validated; accepts
+    a ``trimesh.Trimesh`` as ``vertices`` with ``faces=None``."""
+    if faces is None and hasattr(vertices, "vertices") and hasattr(vertices, "faces"):
+        vertices, faces = np.asarray(vertices.vertices), np.asarray(vertices.faces)
+    dim = camera.world_dim
+    V = _checks.points_array(vertices, "vertices", dim).astype(np.float64)
+    if faces is None:
+        raise TypeError("faces must be given (an (F, 3) integer array) unless vertices is a mesh")
+    F = _checks.faces_array(faces, len(V), arity=dim)
+    return V, F
+
+
+def render_mesh(vertices: Any, faces: Any, camera: Any, width: int, height: int | None, *,
+                near: float | None = None, far: float | None = None,
+                cull_backfaces: bool = False) -> MeshBuffers:
+    """Depth, face and barycentric buffers of a triangle mesh (numpy reference).
+
+    Args:
+        vertices: (V, 3) float world points ((V, 2) for the line camera), or a
+            ``trimesh.Trimesh`` (then ``faces=None``).
+        faces: (F, 3) integer vertex indices ((F, 2) segments for the line camera).
+        camera: a camera model, or a sequence of cameras of one model.
+        width, height: image size in pixels (line camera: ``height`` None or 1).
+        near, far: inclusive depth clip range (default unbounded).
+        cull_backfaces: skip triangles seen from behind (see the module docstring).
+
+    Returns:
+        ``MeshBuffers``: depth float32 ([M,] H, W) ``+inf`` empty; face int64 ``-1`` empty;
+        bary float32 ([M,] H, W, 3) (line camera (W, 2)), zeros where empty.
+    """
+    res, _ = _render(vertices, faces, camera, width, height, near, far, cull_backfaces, False,
+                     MESH_EDGE_EPS, MESH_DEPTH_RTOL)
+    return res
+
+
+def ambiguous_mesh(vertices: Any, faces: Any, camera: Any, width: int, height: int | None, *,
+                   near: float | None = None, far: float | None = None,
+                   cull_backfaces: bool = False, edge_eps: float = MESH_EDGE_EPS,
+                   depth_rtol: float = MESH_DEPTH_RTOL) -> np.ndarray:
+    """Pixels of :func:`render_mesh` whose owner is not decided beyond rounding: a candidate
+    surface's edge passes within ``edge_eps`` pixels of the centre, or two candidate depths
+    (or a depth and a clip bound) are within ``depth_rtol`` relative. Bool, buffer shape."""
+    eps = _checks.real_scalar(edge_eps, "edge_eps", nonnegative=True)
+    rtol = _checks.real_scalar(depth_rtol, "depth_rtol", nonnegative=True)
+    return _render(vertices, faces, camera, width, height, near, far, cull_backfaces, True,
+                   eps, rtol)[1]
+
+
+def _render(vertices, faces, camera, width, height, near, far, cull, want_amb, eps, rtol):
+    args = _render_args.render_args(camera, width, height, near=near, far=far)
+    if not isinstance(cull, (bool, np.bool_)):
+        raise TypeError(f"cull_backfaces must be a bool, got {type(cull).__name__}")
+    V, F = mesh_arrays(vertices, faces, args.cameras[0])
+    nb = args.cameras[0].world_dim
+    out_d, out_f, out_b, out_a = [], [], [], []
+    for cam in args.cameras:
+        d, f, b, a = _render_one(V, F, cam, args, bool(cull), want_amb, eps, rtol)
+        out_d.append(d), out_f.append(f), out_b.append(b), out_a.append(a)
+    shape = args.shape(with_k=False)
+    depth = np.stack(out_d).reshape(shape)
+    face = np.stack(out_f).reshape(shape)
+    bary = np.stack(out_b).reshape(shape + (nb,))
+    for a in (depth, face, bary):
+        a.setflags(write=False)
+    amb = np.stack(out_a).reshape(shape) if want_amb else None
+    return MeshBuffers(depth=depth, face=face, bary=bary), amb
+
+
+def _centres(args) -> np.ndarray:
+    c = pixel_centers(args.width, args.height)
+    return c[:, 0] if args.line else c
+
+
+def _render_one(V, F, cam, args, cull, want_amb, eps, rtol):
+    uv = _centres(args)
+    n_pix, nb = len(uv), cam.world_dim
+    best_d = np.full(n_pix, np.inf, dtype=np.float32)
+    best_f = np.full(n_pix, -1, dtype=np.int64)
+    best_b = np.zeros((n_pix, nb), dtype=np.float32)
+    best_s = np.full(n_pix, np.nan)
+    ok_tri = np.all(np.isfinite(V[F]), axis=(1, 2)) if len(F) else np.zeros(0, bool)
+    tris = np.nonzero(ok_tri)[0]
+    lo, hi = cam.depth_domain
+    near, far = args.near, args.far
+    chunk = max(1, _PAIRS // max(n_pix, 1))
+    cand = []  # (pixel, face, depth, min signed edge distance in px) of every candidate
+    for c0 in range(0, len(tris), chunk):
+        tc = tris[c0:c0 + chunk]
+        layers = _intersect(cam, V, F[tc], uv, cull)
+        if want_amb:
+            du = _shift(uv, 0, args.line)
+            layers_u = _intersect(cam, V, F[tc], du, cull)
+            layers_v = _intersect(cam, V, F[tc], _shift(uv, 1, args.line), cull) if not args.line else None
+        for li, (s, b) in enumerate(layers):
+            with np.errstate(invalid="ignore"):
+                inside = np.all(b >= 0, axis=2)
+                good = inside & (s > lo) & (s < hi) & (s >= near) & (s <= far)
+                s32 = np.where(good, _f32(s), np.inf)
+            # nearest by (depth32, face) within the chunk, then merge with the running best
+            fidx = np.broadcast_to(tc, s32.shape)
+            order = np.lexsort((fidx, s32), axis=1)[:, 0] if s32.shape[1] else np.zeros(n_pix, int)
+            if s32.shape[1] == 0:
+                continue
+            rows = np.arange(n_pix)
+            cd, cf = s32[rows, order], tc[order]
+            better = (cd < best_d) | ((cd == best_d) & (cf < best_f) & np.isfinite(cd))
+            best_d = np.where(better, cd, best_d)
+            best_f = np.where(better, cf, best_f)
+            best_b = np.where(better[:, None], b[rows, order].astype(np.float32), best_b)
+            best_s = np.where(better, s[rows, order], best_s)
+            if want_amb:
+                su, bu = layers_u[li]
+                grads = [(bu - b) / _STEP]
+                if layers_v is not None:
+                    grads.append((layers_v[li][1] - b) / _STEP)
+                with np.errstate(invalid="ignore", divide="ignore"):
+                    gn = np.sqrt(sum(g * g for g in grads))
+                    dist = np.min(b / gn, axis=2)
+                    tol = rtol * np.abs(s) + 1e-300
+                    maybe = (np.isfinite(s) & (dist >= -eps) & (s > lo - tol) & (s < hi + tol)
+                             & (s >= near - tol) & (s <= far + tol))
+                    sure = ((dist > eps) & (s > lo + tol) & (s < hi - tol)
+                            & (s >= near + tol) & (s <= far - tol))
+                p_i, t_i = np.nonzero(maybe)
+                cand.append((p_i, tc[t_i], s[p_i, t_i], sure[p_i, t_i]))
+    best_b[best_f < 0] = 0.0
+    if not want_amb:
+        return best_d, best_f, best_b, None
+    amb = np.zeros(n_pix, dtype=bool)
+    if cand:
+        p_i = np.concatenate([c[0] for c in cand])
+        f_i = np.concatenate([c[1] for c in cand])
+        s_i = np.concatenate([c[2] for c in cand])
+        sure = np.concatenate([c[3] for c in cand])
+        w = best_f[p_i] >= 0
+        is_winner = w & (f_i == best_f[p_i]) & (s_i == best_s[p_i])
+        amb[p_i[is_winner & ~sure]] = True          # the winner itself is marginal
+        amb[p_i[~w]] = True                          # no hit, but a marginal candidate
+        sw = best_s[p_i]
+        tol = rtol * np.maximum(np.abs(sw), np.abs(s_i))
+        with np.errstate(invalid="ignore"):
+            rival = w & ~is_winner & (s_i <= sw + tol)
+        amb[p_i[rival]] = True                       # another surface ties or may cover it
+    return best_d, best_f, best_b, amb
+
+
+def _shift(uv, axis, line):
+    if line:
+        return uv + _STEP
+    out = uv.copy()
+    out[:, axis] += _STEP
+    return out
+
+
+def _f32(x):
+    with np.errstate(over="ignore"):
+        return x.astype(np.float32) + np.float32(0.0)
+
+
+def _intersect(cam: Camera, V, F, uv, cull):
+    """Layers of (depth (P, T), barycentrics (P, T, nb)) of each pixel's preimage with each face;
+    NaN depth where there is no intersection."""
+    if isinstance(cam, ParaPerspective):
+        return _intersect_curve(cam, V, F, uv, cull)
+    O, D = cam.rays(uv)
+    if cam.world_dim == 2:
+        return [_intersect_segments(O, D, V, F, cull)]
+    v0, v1, v2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    e1, e2 = v1 - v0, v2 - v0
+    with np.errstate(all="ignore"):
+        pvec = np.cross(D[:, None, :], e2[None])
+        det = np.einsum("ptk,tk->pt", pvec, e1)
+        inv = 1.0 / det
+        tvec = O[:, None, :] - v0[None]
+        b1 = np.einsum("ptk,ptk->pt", tvec, pvec) * inv
+        qvec = np.cross(tvec, e1[None])
+        b2 = np.einsum("pk,ptk->pt", D, qvec) * inv
+        s = np.einsum("tk,ptk->pt", e2, qvec) * inv
+        bad = ~np.isfinite(inv) | (det == 0)
+        if cull:
+            n = np.cross(e1, e2)
+            bad |= ~(D @ n.T < 0)
+    s = np.where(bad, np.nan, s)
+    b = np.stack([1.0 - b1 - b2, b1, b2], axis=2)
+    return [(s, b)]
+
+
+def _intersect_segments(O, D, V, F, cull):
+    v0, v1 = V[F[:, 0]], V[F[:, 1]]
+    e = v1 - v0
+    with np.errstate(all="ignore"):
+        # O + s D = v0 + beta e  ->  [D, -e] (s, beta) = v0 - O
+        det = D[:, None, 0] * (-e[None, :, 1]) - D[:, None, 1] * (-e[None, :, 0])
+        rx = v0[None, :, 0] - O[:, None, 0]
+        ry = v0[None, :, 1] - O[:, None, 1]
+        s = (rx * (-e[None, :, 1]) - ry * (-e[None, :, 0])) / det
+        beta = (D[:, None, 0] * ry - D[:, None, 1] * rx) / det
+        bad = (det == 0) | ~np.isfinite(s)
+        if cull:
+            n = np.column_stack([e[:, 1], -e[:, 0]])
+            bad |= ~(D @ n.T < 0)
+    s = np.where(bad, np.nan, s)
+    return s, np.stack([1.0 - beta, beta], axis=2)
+
+
+def _intersect_curve(cam: ParaPerspective, V, F, uv, cull):
+    """Para-perspective: the preimage of (u, v) is ``(x, y, z) = (a, b) / g, z = 2 Z - Z^2 g``
+    for ``g`` in (0, 2 / Z); a plane n . X = c meets it where
+    ``-n_z Z^2 g^2 + (2 n_z Z - c) g + (n_x a + n_y b) = 0``."""
+    K, zb = cam.K, cam.zbar
+    Vc = V @ cam.R.T + cam.t
+    v0, v1, v2 = Vc[F[:, 0]], Vc[F[:, 1]], Vc[F[:, 2]]
+    e1, e2 = v1 - v0, v2 - v0
+    n = np.cross(e1, e2)
+    cpl = np.einsum("tk,tk->t", n, v0)
+    bb = (uv[:, 1] - K[1, 2]) / K[1, 1]
+    aa = ((uv[:, 0] - K[0, 2]) - K[0, 1] * bb) / K[0, 0]
+    alpha = -n[None, :, 2] * zb * zb
+    beta = 2.0 * n[None, :, 2] * zb - cpl[None]
+    gamma = n[None, :, 0] * aa[:, None] + n[None, :, 1] * bb[:, None]
+    with np.errstate(all="ignore"):
+        disc = beta * beta - 4.0 * alpha * gamma
+        sq = np.sqrt(disc)
+        q = -0.5 * (beta + np.where(beta >= 0, sq, -sq))
+        lin = alpha == 0
+        g1 = np.where(lin, -gamma / beta, q / alpha)
+        g2 = np.where(lin, np.nan, gamma / q)
+        d00, d01, d11 = (np.einsum("tk,tk->t", e1, e1), np.einsum("tk,tk->t", e1, e2),
+                         np.einsum("tk,tk->t", e2, e2))
+        den = d00 * d11 - d01 * d01
+        layers = []
+        for g in (g1, g2):
+            g = np.where((disc >= 0) & (g > 0) & (g < 2.0 / zb), g, np.nan)
+            X = np.stack([aa[:, None] / g, bb[:, None] / g, 2.0 * zb - zb * zb * g], axis=2)
+            r = X - v0[None]
+            d20 = np.einsum("ptk,tk->pt", r, e1)
+            d21 = np.einsum("ptk,tk->pt", r, e2)
+            b1 = (d11 * d20 - d01 * d21) / den
+            b2 = (d00 * d21 - d01 * d20) / den
+            s = X[..., 2]
+            bad = ~np.isfinite(s) | (den == 0)[None]
+            if cull:
+                tang = np.stack([aa[:, None] / (g * g * zb * zb), bb[:, None] / (g * g * zb * zb),
+                                 np.ones_like(g)], axis=2)
+                bad |= ~(np.einsum("ptk,tk->pt", tang, n) < 0)
+            layers.append((np.where(bad, np.nan, s), np.stack([1.0 - b1 - b2, b1, b2], axis=2)))
+    return layers
