@@ -5,6 +5,7 @@ from . import conventions, geometry, reference, scenes
 from .cameras import (AffineCamera, Camera, LineCamera, LinearPushbroom, Orthographic,
                       ParaPerspective, Pinhole, ProjectiveCamera, ScaledOrthographic,
                       WeakPerspective)
+from .points import project_points, render_points
 from .results import MeshBuffers, PointBuffers, Projection
 
 __version__ = "0.1.0"
@@ -12,5 +13,5 @@ __version__ = "0.1.0"
 __all__ = [
     "Camera", "Pinhole", "ProjectiveCamera", "Orthographic", "ScaledOrthographic",
     "WeakPerspective", "ParaPerspective", "AffineCamera", "LinearPushbroom", "LineCamera",
-    "Projection", "PointBuffers", "MeshBuffers", "geometry", "conventions", "reference", "scenes",
+    "project_points", "render_points", "Projection", "PointBuffers", "MeshBuffers", "geometry", "conventions", "reference", "scenes",
 ]

@@ -6,10 +6,7 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
-
 from . import reference, scenes
-
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m camkernels", description=__doc__)
@@ -46,7 +43,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name:30s} {drawn:8d} {int(filled.sum()):8d} {rng:>17s} {1e3 * (t1 - t0):7.1f}"
               f" | {int((mres.face >= 0).sum()):7d} {1e3 * (t3 - t2):7.1f}")
     return 0
-
 
 if __name__ == "__main__":
     raise SystemExit(main())

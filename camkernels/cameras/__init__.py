@@ -4,7 +4,8 @@ from .affine import AffineCamera, Orthographic, ScaledOrthographic, WeakPerspect
 from .base import Camera
 from .line import LineCamera
 from .paraperspective import ParaPerspective
-from .projective import Pinhole, ProjectiveCamera
+from .pinhole import Pinhole
+from .projective import ProjectiveCamera
 from .pushbroom import LinearPushbroom
 
 __all__ = [

@@ -24,7 +24,7 @@ import numpy as np
 
 from .. import _checks
 from .base import Camera
-from .projective import Pinhole
+from .pinhole import Pinhole
 
 
 def _offset(principal_point: Any) -> np.ndarray:

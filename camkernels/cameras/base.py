@@ -21,6 +21,16 @@ from .. import _checks
 from ..results import Projection
 
 
+def apply_linear(A: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """``A @ (X, 1)`` for (N, n) points and an (m, n + 1) matrix, evaluated as the kernels do:
+    ``((a0 x + a1 y) + a2 z) + a3``, one IEEE operation at a time (no fused multiply-add), so the
+    numpy and Warp camera coordinates agree bit for bit."""
+    c = A[:, 0] * X[:, :1]
+    for j in range(1, X.shape[1]):
+        c = c + A[:, j] * X[:, j:j + 1]
+    return c + A[:, -1]
+
+
 class Camera(abc.ABC):
     """Base class of all camera models. Instances are immutable."""
 
@@ -53,8 +63,7 @@ class Camera(abc.ABC):
     def cam_from_world(self, points: Any) -> np.ndarray:
         """Camera coordinates ``A @ (X, 1)`` of world points: (N, world_dim) -> (N, m) float64."""
         X = _checks.points_array(points, dim=self.world_dim).astype(np.float64)
-        A = self.linear_stage()
-        return X @ A[:, :-1].T + A[:, -1]
+        return apply_linear(self.linear_stage(), X)
 
     @abc.abstractmethod
     def img_from_cam(self, cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -8,7 +8,7 @@ import numpy as np
 
 from .. import _checks
 from .base import Camera
-from .projective import Pinhole
+from .pinhole import Pinhole
 
 
 class ParaPerspective(Camera):

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from .. import _render_args
+from ..cameras.base import apply_linear
 from ..results import PointBuffers
 
 #: Half-width of the band around pixel edges (and splat circles) treated as ambiguous, pixels.
@@ -91,7 +92,7 @@ def _evaluations(camera, X: np.ndarray):
     evaluations where the model images the point, the min/max of uv and d and any/all validity."""
     A = camera.linear_stage()
     with np.errstate(all="ignore"):
-        cam = X @ A[:, :-1].T + A[:, -1]
+        cam = apply_linear(A, X)
         err = 4.0 * _EPS64 * (np.abs(X) @ np.abs(A[:, :-1]).T + np.abs(A[:, -1]))
 
         def img(c):

@@ -1,0 +1,31 @@
+"""Warp twin of camkernels/cameras/line.py (kind "line": 2D points, 1D image as row 0)."""
+
+import warp as wp
+
+from ._common import NAN, mat44
+
+
+@wp.struct
+class Params:
+    cam_from_world: wp.mat44d  # the normalised 2x3 P acting on (X, Y, 0, 1)
+
+
+def params(camera) -> Params:
+    p = Params()
+    p.cam_from_world = mat44(camera.linear_stage(), columns=(0, 1, 3))
+    return p
+
+
+@wp.func
+def cam_from_world(p: Params, X: wp.vec4d) -> wp.vec4d:
+    """(x, w) = P (X, Y, 1)."""
+    return p.cam_from_world * X
+
+
+@wp.func
+def img_from_cam(p: Params, c: wp.vec4d) -> wp.vec3d:
+    """(x / w, 0.5, w): the 1D image is the centre line of a one-row image; NaN unless w > 0."""
+    w = c[1]
+    if not (w > wp.float64(0.0)):
+        return wp.vec3d(NAN, NAN, w)
+    return wp.vec3d(c[0] / w, wp.float64(0.5), w)

@@ -1,0 +1,41 @@
+"""Warp twin of camkernels/cameras/pinhole.py (kind "pinhole": Pinhole, finite ProjectiveCamera)."""
+
+import warp as wp
+
+from ._common import NAN, mat44
+
+
+@wp.struct
+class Params:
+    cam_from_world: wp.mat44d  # rows [R | t]
+    fx: wp.float64
+    fy: wp.float64
+    skew: wp.float64
+    cx: wp.float64
+    cy: wp.float64
+
+
+def params(camera) -> Params:
+    p = Params()
+    p.cam_from_world = mat44(camera.linear_stage())
+    K = camera.pinhole.K if hasattr(camera, "pinhole") else camera.K
+    p.fx, p.fy, p.skew, p.cx, p.cy = K[0, 0], K[1, 1], K[0, 1], K[0, 2], K[1, 2]
+    return p
+
+
+@wp.func
+def cam_from_world(p: Params, X: wp.vec4d) -> wp.vec4d:
+    """Camera coordinates R X + t."""
+    return p.cam_from_world * X
+
+
+@wp.func
+def img_from_cam(p: Params, c: wp.vec4d) -> wp.vec3d:
+    """(u, v, depth) = (fx x/z + s y/z + cx, fy y/z + cy, z); u, v NaN unless z > 0."""
+    z = c[2]
+    if not (z > wp.float64(0.0)):
+        return wp.vec3d(NAN, NAN, z)
+    iz = wp.float64(1.0) / z
+    xn = c[0] * iz
+    yn = c[1] * iz
+    return wp.vec3d(p.fx * xn + p.skew * yn + p.cx, p.fy * yn + p.cy, z)

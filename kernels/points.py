@@ -1,0 +1,230 @@
+"""Warp point kernels: bulk projection and depth/index (k-)buffers, one specialisation per camera
+kind and point dtype (generated at import, compiled together on first use).
+
+Ownership key (int64): the float32 depth's bits made order-preserving (signed) in the high word,
+the point's index within the launch in the low word, so ``atomic_min`` keeps the smallest
+(depth32, index). A k-buffer keeps the k smallest keys per pixel with an atomic-min cascade: each
+slot keeps the smaller of its value and the carried key and passes the larger on. The final
+contents do not depend on the order of the atomics, so every device gives the same buffers.
+"""
+
+import numpy as np
+import warp as wp
+
+from .cameras import KINDS, WORLD_DIM
+
+# IEEE operations exactly as written, no fused multiply-add: CPU and CUDA (and the numpy
+# reference, which evaluates the same expressions in the same order) agree bit for bit.
+wp.set_module_options({"fuse_fp": False})
+
+EMPTY = wp.constant(wp.int64(0x7FFFFFFFFFFFFFFF))
+_LOW = wp.constant(wp.int64(0xFFFFFFFF))
+_WORD = wp.constant(wp.int64(0x100000000))
+_MAG = wp.constant(wp.int32(0x7FFFFFFF))
+_ZERO = wp.constant(wp.float64(0.0))
+_HALF = wp.constant(wp.float64(0.5))
+_ONE = wp.constant(wp.float64(1.0))
+
+
+@wp.func
+def finite(x: wp.float64) -> bool:
+    """x is neither NaN nor infinite (inf - inf and NaN - NaN are NaN); plain arithmetic."""
+    return x - x == _ZERO
+
+
+@wp.func
+def finite32(x: wp.float32) -> bool:
+    """float32 twin of ``finite``."""
+    return x - x == wp.float32(0.0)
+
+
+@wp.func
+def depth_key(d: wp.float32, i: wp.int32) -> wp.int64:
+    """Key of (depth, index): order-preserving depth bits * 2^32 + index."""
+    b = wp.cast(d, wp.int32)
+    if b < 0:
+        b = b ^ _MAG
+    return wp.int64(b) * _WORD + wp.int64(i)
+
+
+@wp.func
+def key_depth(key: wp.int64) -> wp.float32:
+    """The float32 depth of a key."""
+    b = wp.int32(key >> wp.int64(32))
+    if b < 0:
+        b = b ^ _MAG
+    return wp.cast(b, wp.float32)
+
+
+@wp.func
+def key_index(key: wp.int64) -> wp.int64:
+    """The launch-local index of a key."""
+    return key & _LOW
+
+
+@wp.func
+def insert(keys: wp.array(dtype=wp.int64), base: int, k: int, key: wp.int64):
+    """Keep the k smallest keys of a pixel, sorted, in keys[base : base + k]."""
+    last = base + k - 1
+    if key >= keys[last]:
+        return
+    carry = key
+    for j in range(k):
+        old = wp.atomic_min(keys, base + j, carry)
+        if old == EMPTY:
+            return
+        if old > carry:
+            carry = old
+        if carry >= keys[last]:
+            return
+
+
+def _point_loader(dtype, dim):
+    if dim == 3:
+        @wp.func
+        def load(points: wp.array2d(dtype=dtype), i: int) -> wp.vec4d:
+            return wp.vec4d(wp.float64(points[i, 0]), wp.float64(points[i, 1]),
+                            wp.float64(points[i, 2]), _ONE)
+    else:
+        @wp.func
+        def load(points: wp.array2d(dtype=dtype), i: int) -> wp.vec4d:
+            return wp.vec4d(wp.float64(points[i, 0]), wp.float64(points[i, 1]), _ZERO, _ONE)
+    return load
+
+
+def _make(kind: str, dtype):
+    mod = KINDS[kind]
+    Params, cam_from_world, img_from_cam = mod.Params, mod.cam_from_world, mod.img_from_cam
+    load = _point_loader(dtype, WORLD_DIM[kind])
+
+    @wp.func
+    def image(cam: Params, points: wp.array2d(dtype=dtype), i: int) -> wp.vec3d:
+        return img_from_cam(cam, cam_from_world(cam, load(points, i)))
+
+    @wp.kernel(enable_backward=False)
+    def project(points: wp.array2d(dtype=dtype), cams: wp.array(dtype=Params),
+                near: wp.float64, far: wp.float64, uv: wp.array3d(dtype=wp.float64),
+                depth: wp.array2d(dtype=wp.float64), valid: wp.array2d(dtype=wp.bool)):
+        """Per-point image coordinates, depth and validity."""
+        ci, i = wp.tid()
+        r = image(cams[ci], points, i)
+        uv[ci, i, 0] = r[0]
+        if uv.shape[2] == 2:
+            uv[ci, i, 1] = r[1]
+        depth[ci, i] = r[2]
+        valid[ci, i] = finite(r[0]) and finite(r[1]) and finite(r[2]) and r[2] >= near and r[2] <= far
+
+    @wp.func
+    def splat(points: wp.array2d(dtype=dtype), cam: Params, ci: int, i: int, width: int,
+              height: int, k: int, radius: wp.float64, near: wp.float64, far: wp.float64,
+              keys: wp.array(dtype=wp.int64)):
+        r = image(cam, points, i)
+        u = r[0]
+        v = r[1]
+        d = r[2]
+        if not (finite(u) and finite(v) and finite(d)):
+            return
+        if d < near or d > far:
+            return
+        d32 = wp.float32(d)
+        if not finite32(d32):
+            return
+        if d32 == wp.float32(0.0):
+            d32 = wp.float32(0.0)  # -0.0 counts as +0.0
+        key = depth_key(d32, i)
+        w = wp.float64(width)
+        h = wp.float64(height)
+        base = ci * height * width
+        if radius == _ZERO:
+            if u >= _ZERO and u < w and v >= _ZERO and v < h:
+                # truncation is floor here, u and v being in [0, size)
+                insert(keys, (base + int(v) * width + int(u)) * k, k, key)
+            return
+        c0 = wp.max(wp.ceil(u - radius - _HALF) - _ONE, _ZERO)
+        c1 = wp.min(wp.floor(u + radius - _HALF) + _ONE, w - _ONE)
+        r0 = wp.max(wp.ceil(v - radius - _HALF) - _ONE, _ZERO)
+        r1 = wp.min(wp.floor(v + radius - _HALF) + _ONE, h - _ONE)
+        if c0 > c1 or r0 > r1:
+            return
+        rr = radius * radius
+        for row in range(int(r0), int(r1) + 1):
+            dy = wp.float64(row) + _HALF - v
+            for col in range(int(c0), int(c1) + 1):
+                dx = wp.float64(col) + _HALF - u
+                if dx * dx + dy * dy <= rr:
+                    insert(keys, (base + row * width + col) * k, k, key)
+
+    @wp.kernel(enable_backward=False)
+    def render(points: wp.array2d(dtype=dtype), cams: wp.array(dtype=Params),
+               width: int, height: int, k: int, radius: wp.float64, near: wp.float64,
+               far: wp.float64, keys: wp.array(dtype=wp.int64)):
+        """Insert every drawable point's key into the pixels it covers; thread t is point
+        t % N of camera t // N."""
+        t = wp.tid()
+        n = points.shape[0]
+        ci = int(0)
+        i = t
+        if cams.shape[0] > 1:
+            ci = t / n
+            i = t - ci * n
+        splat(points, cams[ci], ci, i, width, height, k, radius, near, far, keys)
+
+    return project, render
+
+
+PROJECT = {}
+RENDER = {}
+for _kind in KINDS:
+    for _dt in (wp.float32, wp.float64):
+        PROJECT[_kind, _dt], RENDER[_kind, _dt] = _make(_kind, _dt)
+
+
+@wp.kernel(enable_backward=False)
+def resolve(keys: wp.array(dtype=wp.int64), offset: wp.int64, depth: wp.array(dtype=wp.float32),
+            index: wp.array(dtype=wp.int64)):
+    """Keys to (depth, global index); +inf / -1 where empty."""
+    i = wp.tid()
+    key = keys[i]
+    if key == EMPTY:
+        depth[i] = wp.float32(wp.inf)
+        index[i] = wp.int64(-1)
+    else:
+        depth[i] = key_depth(key)
+        index[i] = key_index(key) + offset
+
+
+@wp.func
+def _before(da: wp.float32, ia: wp.int64, db: wp.float32, ib: wp.int64) -> bool:
+    """(da, ia) < (db, ib), with empty entries (index -1) last."""
+    if ib < wp.int64(0):
+        return ia >= wp.int64(0)
+    if ia < wp.int64(0):
+        return False
+    if da != db:
+        return da < db
+    return ia < ib
+
+
+@wp.kernel(enable_backward=False)
+def merge(ad: wp.array(dtype=wp.float32), ai: wp.array(dtype=wp.int64),
+          bd: wp.array(dtype=wp.float32), bi: wp.array(dtype=wp.int64), k: int,
+          od: wp.array(dtype=wp.float32), oi: wp.array(dtype=wp.int64)):
+    """Merge two sorted k-lists per pixel into the k smallest (depth, index) pairs."""
+    p = wp.tid()
+    base = p * k
+    x = int(0)
+    y = int(0)
+    for j in range(k):
+        # x + y == j < k, so both lists still have an entry
+        if _before(ad[base + x], ai[base + x], bd[base + y], bi[base + y]):
+            od[base + j] = ad[base + x]
+            oi[base + j] = ai[base + x]
+            x += 1
+        else:
+            od[base + j] = bd[base + y]
+            oi[base + j] = bi[base + y]
+            y += 1
+
+
+def empty_keys(n: int, device) -> wp.array:
+    return wp.full(n, int(np.iinfo(np.int64).max), dtype=wp.int64, device=device)

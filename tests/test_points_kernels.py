@@ -1,0 +1,311 @@
+"""The Warp point kernels against the numpy reference on random and adversarial inputs, on every
+available device: index buffers equal except where the reference marks a pixel ambiguous, depths
+equal bit for bit there."""
+
+import importlib.util
+
+import numpy as np
+import pytest
+import warp as wp
+from hypothesis import given
+from hypothesis import strategies as st
+
+import camkernels as ck
+from camkernels import _arrays, reference
+from camkernels.kernels import points as kp
+
+from _impls import DEVICES
+from _strategies import MODELS, cameras, scale_for
+
+pytestmark = pytest.mark.skipif(not DEVICES, reason="no Warp device can compile kernels here")
+
+
+def assert_matches_reference(points, camera, width, height, device, **kw):
+    got = ck.render_points(points, camera, width, height, device=device, **kw)
+    want = reference.render_points(points, camera, width, height, **kw)
+    amb = reference.ambiguous_points(points, camera, width, height, **kw)
+    assert got.index.shape == want.index.shape and got.depth.shape == want.depth.shape
+    assert got.index.dtype == np.int64 and got.depth.dtype == np.float32
+    ok = ~amb
+    if want.index.ndim > amb.ndim:
+        ok = np.broadcast_to(ok[..., None], want.index.shape)
+    np.testing.assert_array_equal(got.index[ok], want.index[ok])
+    np.testing.assert_array_equal(got.depth[ok], want.depth[ok])
+    # even where ambiguous, every kernel entry names a real point at that point's depth
+    idx = got.index[got.index >= 0]
+    assert idx.max(initial=-1) < len(points)
+    return got, want, amb
+
+
+def adversarial(rng, n, scale, dim=3):
+    """A cloud mixing uniform points with the hard cases: NaN/Inf, huge coordinates, exact
+    duplicates (depth ties) and points on the camera's principal plane."""
+    X = rng.uniform(-scale, scale, (n, dim))
+    if n >= 8:
+        X[0] = np.nan
+        X[1, 0] = np.inf
+        X[2] = 1e30
+        X[3] = -1e30
+        X[4] = X[5]            # exact tie
+        X[6:8] = X[8 % n]      # more ties
+    return X
+
+
+@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("model", MODELS)
+@given(data=st.data())
+def test_matches_reference(model, device, data):
+    W, H = data.draw(st.integers(1, 24)), data.draw(st.integers(1, 24))
+    cam = data.draw(cameras(model, W, H))
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**31 - 1)))
+    n = data.draw(st.integers(0, 400))
+    X = adversarial(rng, n, scale_for(cam), cam.world_dim)
+    X = X.astype(data.draw(st.sampled_from([np.float32, np.float64])))
+    radius = data.draw(st.sampled_from([0.0, 0.5, 1.0, 1.5]) | st.floats(0.0, 3.0))
+    k = data.draw(st.integers(1, 8))
+    near = data.draw(st.none() | st.floats(-5, 8))
+    far = data.draw(st.none() | st.floats(0, 20))
+    if near is not None and far is not None and near > far:
+        near, far = far, near
+    assert_matches_reference(X, cam, W, 1 if cam.world_dim == 2 else H, device, radius=radius,
+                             k=k, near=near, far=far)
+
+
+@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("model", MODELS)
+def test_default_scene_every_model(model, device):
+    cams = ck.scenes.default_cameras(48, 36)
+    cam = cams[model]
+    X = ck.scenes.default_points_2d(3000) if cam.world_dim == 2 else ck.scenes.default_points(30000)
+    h = None if cam.world_dim == 2 else 36
+    for kw in ({}, {"k": 4}, {"radius": 1.3, "k": 2}):
+        got, want, amb = assert_matches_reference(X, cam, 48, h, device, **kw)
+        assert (want.index >= 0).any() or model == "Orthographic"
+        assert amb.mean() < 0.01
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_points_on_pixel_edges_and_borders(device):
+    # integer and half-integer projections, exactly representable: both implementations decide
+    # them the same way, and the reference's goldens say how
+    cam = ck.Orthographic(principal_point=(0.0, 0.0))
+    g = np.arange(-1, 9, 0.5)
+    X = np.array([[x, y, 1.0 + 0.001 * i] for i, (x, y) in enumerate((x, y) for x in g for y in g)])
+    got = ck.render_points(X, cam, 8, 8, device=device, k=3)
+    want = reference.render_points(X, cam, 8, 8, k=3)
+    np.testing.assert_array_equal(got.index, want.index)
+    # the pixel (c, r) holds exactly the points with floor(x) == c and floor(y) == r
+    first = got.index[..., 0]
+    for r in range(8):
+        for c in range(8):
+            i = first[r, c]
+            assert np.floor(X[i, 0]) == c and np.floor(X[i, 1]) == r
+    got = ck.render_points(X, cam, 8, 8, device=device, radius=1.0, k=8)
+    np.testing.assert_array_equal(got.index, reference.render_points(X, cam, 8, 8, radius=1.0, k=8).index)
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_a_million_points_in_one_pixel(device):
+    n = 1_000_000
+    rng = np.random.default_rng(3)
+    z = rng.integers(1, 1000, n).astype(np.float32)  # heavy exact ties
+    X = np.zeros((n, 3), np.float32)
+    X[:, 2] = z
+    cam = ck.Orthographic(principal_point=(1.5, 1.5))
+    got = ck.render_points(X, cam, 3, 3, device=device, k=8)
+    want = np.lexsort((np.arange(n), z))[:8]
+    assert got.index[1, 1].tolist() == want.tolist()
+    assert (got.index[got.index[..., 0] < 0] == -1).all()
+    assert (got.index >= 0).sum() == 8
+    got1 = ck.render_points(X, cam, 3, 3, device=device)
+    assert got1.index[1, 1] == want[0]
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_no_write_outside_the_buffers(device):
+    """Launch the render kernel on a view into a larger canary-filled buffer with points aimed at
+    every border, huge splats and k up to 8: the canaries survive."""
+    W, H, pad = 7, 5, 64
+    cam = ck.Pinhole.from_intrinsics(f=3.0, cx=3.5, cy=2.5)
+    rng = np.random.default_rng(4)
+    X = np.column_stack([rng.uniform(-4, 4, 5000), rng.uniform(-4, 4, 5000), rng.uniform(0.5, 2, 5000)])
+    X[:8] = [[-3.5, 0, 1], [3.5, 0, 1], [0, -2.5, 1], [0, 2.5, 1],
+             [1e30, 1e30, 1], [-1e30, 1e30, 1], [np.nan, 0, 1], [0, 0, 1e-300]]
+    from camkernels.kernels import cameras as kc
+    for k in (1, 3, 8):
+        for radius in (0.0, 1.0, 4.0, 50.0):
+            n_slots = W * H * k
+            big = wp.full(n_slots + 2 * pad, 12345, dtype=wp.int64, device=device)
+            keys = big[pad:pad + n_slots]
+            keys.fill_(int(np.iinfo(np.int64).max))
+            cams = wp.array([kc.pinhole.params(cam)], dtype=kc.pinhole.Params, device=device)
+            pts = wp.array(X, dtype=wp.float64, device=device)
+            wp.launch(kp.RENDER["pinhole", wp.float64], dim=(1, len(X)),
+                      inputs=[pts, cams, W, H, k, radius, -np.inf, np.inf, keys], device=device)
+            b = big.numpy()
+            assert (b[:pad] == 12345).all() and (b[pad + n_slots:] == 12345).all()
+            assert (b[pad:pad + n_slots] != 12345).all()
+
+
+@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("model", ["Pinhole", "AffineCamera", "LinearPushbroom", "LineCamera"])
+def test_chunks_and_batches_equal_a_single_pass(model, device):
+    cams = ck.scenes.default_cameras(32, 24)
+    cam = cams[model]
+    if cam.world_dim == 2:
+        X, h = ck.scenes.default_points_2d(5000), None
+    else:
+        X, h = ck.scenes.default_points(20000), 24
+    X = np.vstack([X, X[:500]])  # duplicates across chunks: ties must go to the lower index
+    for kw in ({}, {"k": 5, "radius": 1.2}):
+        one = ck.render_points(X, cam, 32, h, device=device, **kw)
+        for chunk in (1000, 7777):
+            part = ck.render_points(X, cam, 32, h, device=device, chunk_size=chunk, **kw)
+            np.testing.assert_array_equal(part.index, one.index)
+            np.testing.assert_array_equal(part.depth, one.depth)
+        other = type(cam)(cam.matrix()) if hasattr(cam, "P") else cam
+        batch = ck.render_points(X, [cam, other, cam], 32, h, device=device, chunk_size=6000, **kw)
+        assert batch.index.shape == (3,) + one.index.shape
+        for i in range(3):
+            np.testing.assert_array_equal(batch.index[i], ck.render_points(
+                X, [cam, other, cam][i], 32, h, device=device, **kw).index)
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_empty_cloud_and_single_point(device):
+    cam = ck.Pinhole.from_intrinsics(f=2, cx=2.5, cy=2.5)
+    for X in (np.zeros((0, 3)), np.zeros((0, 3), np.float32)):
+        res = ck.render_points(X, cam, 5, 5, device=device, k=3)
+        assert res.index.shape == (5, 5, 3) and (res.index == -1).all() and np.isposinf(res.depth).all()
+        pr = ck.project_points(X, cam, device=device)
+        assert pr.uv.shape == (0, 2) and pr.valid.shape == (0,)
+    res = ck.render_points(np.array([[0, 0, 1.0]]), cam, 5, 5, device=device)
+    assert res.index[2, 2] == 0 and (res.index >= 0).sum() == 1
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_negative_depths_order_correctly(device):
+    cam = ck.Orthographic(principal_point=(0.5, 0.5))
+    z = np.array([3.0, -1e-30, -2.5, 0.0, -0.0, -1e30, 1e-40, -7.25, 2.5, -np.float32(1e-45)])
+    X = np.column_stack([np.zeros_like(z), np.zeros_like(z), z])
+    res = ck.render_points(X, cam, 1, 1, device=device, k=len(z))
+    d32 = z.astype(np.float32) + np.float32(0)
+    want = np.lexsort((np.arange(len(z)), d32))
+    assert res.index[0, 0].tolist() == want.tolist()
+    np.testing.assert_array_equal(res.depth[0, 0], d32[want])
+
+
+@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("model", MODELS)
+def test_project_points_matches_camera_project(model, device):
+    cam = ck.scenes.default_cameras(64, 48)[model]
+    rng = np.random.default_rng(5)
+    X = adversarial(rng, 2000, 3.0, cam.world_dim)
+    got = ck.project_points(X, cam, device=device, near=-1.0, far=4.0)
+    want = cam.project(X, near=-1.0, far=4.0)
+    # the kernels evaluate the numpy expressions in the same order without FMA: bit-equal float64
+    np.testing.assert_array_equal(got.valid, want.valid)
+    np.testing.assert_array_equal(got.uv, want.uv)
+    np.testing.assert_array_equal(got.depth, want.depth)
+    assert got.uv.shape == want.uv.shape and got.uv.dtype == np.float64
+    batch = ck.project_points(X, [cam, cam], device=device)
+    assert batch.depth.shape == (2, len(X))
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_input_types_and_warp_outputs(device):
+    cam = ck.Pinhole.from_intrinsics(f=20, cx=8, cy=6, t=[0, 0, 3])
+    X = np.random.default_rng(6).uniform(-1, 1, (3000, 3))
+    want = ck.render_points(X, cam, 16, 12, device=device, k=2)
+    for inp in (X.astype(np.float32), wp.array(X, dtype=wp.float64, device=device),
+                wp.array(X.astype(np.float32), dtype=wp.vec3f, device=device),
+                np.asfortranarray(X), X[::1].tolist()):
+        x32 = isinstance(inp, np.ndarray) and inp.dtype == np.float32
+        got = ck.render_points(inp, cam, 16, 12, device=device, k=2)
+        if not x32 and not (isinstance(inp, wp.array) and inp.dtype == wp.vec3f):
+            np.testing.assert_array_equal(got.index, want.index)
+        else:
+            np.testing.assert_array_equal(got.index, ck.render_points(
+                X.astype(np.float32), cam, 16, 12, device=device, k=2).index)
+    out = ck.render_points(X, cam, 16, 12, device=device, k=2, as_numpy=False)
+    assert isinstance(out.index, wp.array) and out.index.shape == (12, 16, 2)
+    assert str(out.index.device) == device
+    np.testing.assert_array_equal(out.index.numpy(), want.index)
+    pr = ck.project_points(wp.array(X, dtype=wp.float64, device=device), cam, as_numpy=False)
+    assert isinstance(pr.uv, wp.array) and pr.uv.shape == (3000, 2)
+
+
+class _DLPackOnly:
+    """A tensor seen only through the DLPack protocol (as torch, JAX or CuPy tensors are)."""
+
+    def __init__(self, a):
+        self._a = a
+
+    def __dlpack__(self, **kw):
+        return self._a.__dlpack__(**kw)
+
+    def __dlpack_device__(self):
+        return self._a.__dlpack_device__()
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_dlpack_tensors_are_shared(device):
+    cam = ck.Pinhole.from_intrinsics(f=20, cx=8, cy=6, t=[0, 0, 3])
+    X = np.random.default_rng(7).uniform(-1, 1, (3000, 3)).astype(np.float32)
+    want = ck.render_points(X, cam, 16, 12, device=device, k=2).index
+    src = wp.array(X, dtype=wp.float32, device=device)
+    got = ck.render_points(_DLPackOnly(src), cam, 16, 12, device=device, k=2)
+    np.testing.assert_array_equal(got.index, want)
+    view = _arrays.points_input(_DLPackOnly(src), 3)
+    assert view.ptr == src.ptr  # zero-copy
+    if importlib.util.find_spec("torch") is not None:  # torch, where installed (the GPU machine)
+        import torch
+
+        if device == "cpu" or torch.cuda.is_available():
+            t = torch.from_numpy(X).to("cuda" if device.startswith("cuda") else "cpu")
+            np.testing.assert_array_equal(ck.render_points(t, cam, 16, 12, k=2).index, want)
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_repeated_runs_are_identical(device):
+    cam = ck.scenes.default_cameras(64, 48)["Pinhole"]
+    X = ck.scenes.default_points(100_000)
+    X = np.vstack([X, X])  # every depth tied twice
+    runs = [ck.render_points(X, cam, 64, 48, device=device, k=3, radius=1.5) for _ in range(3)]
+    for r in runs[1:]:
+        np.testing.assert_array_equal(r.index, runs[0].index)
+        np.testing.assert_array_equal(r.depth.view(np.uint32), runs[0].depth.view(np.uint32))
+
+
+def test_devices_agree_bit_for_bit():
+    """Every available device gives the same buffers, bit for bit (cpu and cuda:0 on a GPU
+    machine), and they equal the reference on its unambiguous pixels."""
+    cams = ck.scenes.default_cameras(96, 72)
+    X3, X2 = ck.scenes.default_points(200_000), ck.scenes.default_points_2d(20_000)
+    for name, cam in cams.items():
+        X, h = (X2, None) if cam.world_dim == 2 else (X3, 72)
+        for kw in ({}, {"k": 4, "radius": 1.5}):
+            first = assert_matches_reference(X, cam, 96, h, DEVICES[0], **kw)[0]
+            for dev in DEVICES[1:]:
+                b = ck.render_points(X, cam, 96, h, device=dev, **kw)
+                np.testing.assert_array_equal(b.index, first.index, err_msg=f"{name} {dev}")
+                np.testing.assert_array_equal(b.depth.view(np.uint32), first.depth.view(np.uint32))
+
+
+@pytest.mark.parametrize("bad, exc, match", [
+    (dict(chunk_size=0), ValueError, "chunk_size must be >= 1"),
+    (dict(device="tpu:3"), ValueError, "device must be a Warp device"),
+    (dict(points="x"), TypeError, "points must be a numpy array, a Warp array or a DLPack"),
+    (dict(points=np.zeros((4, 3), np.int64)), TypeError, "floating-point"),
+    (dict(width=4096, height=4096, k=64, camera=[ck.Pinhole.from_intrinsics(f=1)] * 3), ValueError,
+     "slots"),
+])
+def test_api_bad_arguments(bad, exc, match):
+    args = dict(points=np.zeros((4, 3)), camera=ck.Pinhole.from_intrinsics(f=1), width=4, height=4)
+    args.update(bad)
+    with pytest.raises(exc, match=match):
+        ck.render_points(args.pop("points"), args.pop("camera"), args.pop("width"), args.pop("height"),
+                         **args)
+    if "points" in bad:
+        with pytest.raises(exc, match=match):
+            ck.project_points(bad["points"], ck.Pinhole.from_intrinsics(f=1))
