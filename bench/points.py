@@ -83,7 +83,7 @@ def main(argv=None) -> int:
 
     import warp as wp
 
-    wp.config.quiet = True
+    wp.config.log_level = wp.LOG_WARNING
     wp.init()
     dev = str(wp.get_device(a.device))
     cam = scenes.default_cameras(a.width, a.height)[a.camera]

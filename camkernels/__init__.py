@@ -5,6 +5,7 @@ from . import conventions, geometry, reference, scenes
 from .cameras import (AffineCamera, Camera, LineCamera, LinearPushbroom, Orthographic,
                       ParaPerspective, Pinhole, ProjectiveCamera, ScaledOrthographic,
                       WeakPerspective)
+from .mesh import DeviceMesh, prepare_mesh, render_mesh
 from .points import project_points, render_points
 from .results import MeshBuffers, PointBuffers, Projection
 
@@ -13,5 +14,5 @@ __version__ = "0.1.0"
 __all__ = [
     "Camera", "Pinhole", "ProjectiveCamera", "Orthographic", "ScaledOrthographic",
     "WeakPerspective", "ParaPerspective", "AffineCamera", "LinearPushbroom", "LineCamera",
-    "project_points", "render_points", "Projection", "PointBuffers", "MeshBuffers", "geometry", "conventions", "reference", "scenes",
+    "project_points", "render_points", "render_mesh", "prepare_mesh", "DeviceMesh", "Projection", "PointBuffers", "MeshBuffers", "geometry", "conventions", "reference", "scenes",
 ]

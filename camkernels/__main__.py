@@ -1,48 +1,61 @@
-"""``python -m camkernels``: render the built-in default scene through every camera model and
-print a summary (points drawn, pixels covered, depth range, time)."""
+"""``python -m camkernels``: render the built-in default scene through every camera model with the
+Warp kernels and print a summary (points drawn, pixels covered, depth range, time), checking each
+buffer against the numpy reference."""
 
 from __future__ import annotations
 
 import argparse
 import time
 
+import numpy as np
+
+from . import points as _points
 from . import reference, scenes
+
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m camkernels", description=__doc__)
     ap.add_argument("--width", type=int, default=320)
     ap.add_argument("--height", type=int, default=240)
     ap.add_argument("--points", type=int, default=200_000, help="size of the default cloud")
+    ap.add_argument("--device", default="cpu", help="Warp device, e.g. cpu or cuda:0")
     args = ap.parse_args(argv)
 
     cams = scenes.default_cameras(args.width, args.height)
     pts3, pts2 = scenes.default_points(args.points), scenes.default_points_2d(args.points // 10)
-    V3, F3 = scenes.default_mesh()
-    V2, F2 = scenes.default_polygon_2d()
     mw, mh = max(args.width // 5, 1), max(args.height // 5, 1)
     mesh_cams = scenes.default_cameras(mw, mh)
-    print(f"camkernels default scene: {len(pts3)} points, torus mesh of {len(F3)} triangles; "
-          f"points at {args.width}x{args.height}, mesh at {mw}x{mh} (numpy reference)")
-    print(f"{'model':30s} {'drawn':>8s} {'pixels':>8s} {'depth range':>17s} {'ms':>7s}"
-          f" | {'mesh px':>7s} {'ms':>7s}")
+    V3, F3 = scenes.default_mesh()
+    V2, F2 = scenes.default_polygon_2d()
+    print(f"camkernels default scene: {len(pts3)} points (Warp on {args.device}, k=1 and k=4 with "
+          f"radius 1.5) at {args.width}x{args.height}; torus of {len(F3)} triangles at {mw}x{mh} "
+          "(numpy reference)")
+    print(f"{'model':30s} {'drawn':>8s} {'pixels':>8s} {'depth range':>17s} {'ms':>7s} {'ms k=4':>7s}"
+          f" {'= ref':>6s} | {'mesh px':>7s}")
+    bad = 0
     for name, cam in cams.items():
         line = cam.image_dim == 1
         pts = pts2 if line else pts3
         h = None if line else args.height
+        _points.render_points(pts[:10], cam, args.width, h, device=args.device)  # compile/warm up
         t0 = time.perf_counter()
-        res = reference.render_points(pts, cam, args.width, h)
+        res = _points.render_points(pts, cam, args.width, h, device=args.device)
         t1 = time.perf_counter()
-        drawn = int(cam.project(pts).valid.sum())
+        res4 = _points.render_points(pts, cam, args.width, h, device=args.device, k=4, radius=1.5)
+        t2 = time.perf_counter()
+        same = np.array_equal(res.index, reference.render_points(pts, cam, args.width, h).index)
+        bad += not same
+        drawn = int(_points.project_points(pts, cam, device=args.device).valid.sum())
         filled = res.index >= 0
         d = res.depth[filled]
         rng = f"{d.min():7.3f}..{d.max():<7.3f}" if d.size else "empty".rjust(17)
         V, F = (V2, F2) if line else (V3, F3)
-        t2 = time.perf_counter()
         mres = reference.render_mesh(V, F, mesh_cams[name], mw, None if line else mh)
-        t3 = time.perf_counter()
         print(f"{name:30s} {drawn:8d} {int(filled.sum()):8d} {rng:>17s} {1e3 * (t1 - t0):7.1f}"
-              f" | {int((mres.face >= 0).sum()):7d} {1e3 * (t3 - t2):7.1f}")
-    return 0
+              f" {1e3 * (t2 - t1):7.1f} {'yes' if same else 'NO':>6s} | {int((mres.face >= 0).sum()):7d}")
+        del res4
+    return 1 if bad else 0
+
 
 if __name__ == "__main__":
     raise SystemExit(main())

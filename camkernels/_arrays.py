@@ -11,7 +11,7 @@ from . import _checks
 def warp():
     import warp as wp
 
-    wp.config.quiet = True
+    wp.config.log_level = wp.LOG_WARNING
     wp.init()
     return wp
 

@@ -1,9 +1,7 @@
 """Warp point kernels: bulk projection and depth/index (k-)buffers, one specialisation per camera
 kind and point dtype (generated at import, compiled together on first use).
 
-Ownership key (int64): the float32 depth's bits made order-preserving (signed) in the high word,
-the point's index within the launch in the low word, so ``atomic_min`` keeps the smallest
-(depth32, index). A k-buffer keeps the k smallest keys per pixel with an atomic-min cascade: each
+Ownership is decided by the int64 keys of ``keys.py`` and ``atomic_min``. A k-buffer keeps the k smallest keys per pixel with an atomic-min cascade: each
 slot keeps the smaller of its value and the carried key and passes the larger on. The final
 contents do not depend on the order of the atomics, so every device gives the same buffers.
 """
@@ -17,50 +15,11 @@ from .cameras import KINDS, WORLD_DIM
 # reference, which evaluates the same expressions in the same order) agree bit for bit.
 wp.set_module_options({"fuse_fp": False})
 
-EMPTY = wp.constant(wp.int64(0x7FFFFFFFFFFFFFFF))
-_LOW = wp.constant(wp.int64(0xFFFFFFFF))
-_WORD = wp.constant(wp.int64(0x100000000))
-_MAG = wp.constant(wp.int32(0x7FFFFFFF))
-_ZERO = wp.constant(wp.float64(0.0))
-_HALF = wp.constant(wp.float64(0.5))
-_ONE = wp.constant(wp.float64(1.0))
+from .keys import EMPTY, HALF, ONE, ZERO, depth_key, finite, finite32, key_depth, key_index
 
-
-@wp.func
-def finite(x: wp.float64) -> bool:
-    """x is neither NaN nor infinite (inf - inf and NaN - NaN are NaN); plain arithmetic."""
-    return x - x == _ZERO
-
-
-@wp.func
-def finite32(x: wp.float32) -> bool:
-    """float32 twin of ``finite``."""
-    return x - x == wp.float32(0.0)
-
-
-@wp.func
-def depth_key(d: wp.float32, i: wp.int32) -> wp.int64:
-    """Key of (depth, index): order-preserving depth bits * 2^32 + index."""
-    b = wp.cast(d, wp.int32)
-    if b < 0:
-        b = b ^ _MAG
-    return wp.int64(b) * _WORD + wp.int64(i)
-
-
-@wp.func
-def key_depth(key: wp.int64) -> wp.float32:
-    """The float32 depth of a key."""
-    b = wp.int32(key >> wp.int64(32))
-    if b < 0:
-        b = b ^ _MAG
-    return wp.cast(b, wp.float32)
-
-
-@wp.func
-def key_index(key: wp.int64) -> wp.int64:
-    """The launch-local index of a key."""
-    return key & _LOW
-
+# IEEE operations exactly as written, no fused multiply-add: CPU and CUDA (and the numpy
+# reference, which evaluates the same expressions in the same order) agree bit for bit.
+wp.set_module_options({"fuse_fp": False})
 
 @wp.func
 def insert(keys: wp.array(dtype=wp.int64), base: int, k: int, key: wp.int64):
@@ -84,11 +43,11 @@ def _point_loader(dtype, dim):
         @wp.func
         def load(points: wp.array2d(dtype=dtype), i: int) -> wp.vec4d:
             return wp.vec4d(wp.float64(points[i, 0]), wp.float64(points[i, 1]),
-                            wp.float64(points[i, 2]), _ONE)
+                            wp.float64(points[i, 2]), ONE)
     else:
         @wp.func
         def load(points: wp.array2d(dtype=dtype), i: int) -> wp.vec4d:
-            return wp.vec4d(wp.float64(points[i, 0]), wp.float64(points[i, 1]), _ZERO, _ONE)
+            return wp.vec4d(wp.float64(points[i, 0]), wp.float64(points[i, 1]), ZERO, ONE)
     return load
 
 
@@ -135,22 +94,22 @@ def _make(kind: str, dtype):
         w = wp.float64(width)
         h = wp.float64(height)
         base = ci * height * width
-        if radius == _ZERO:
-            if u >= _ZERO and u < w and v >= _ZERO and v < h:
+        if radius == ZERO:
+            if u >= ZERO and u < w and v >= ZERO and v < h:
                 # truncation is floor here, u and v being in [0, size)
                 insert(keys, (base + int(v) * width + int(u)) * k, k, key)
             return
-        c0 = wp.max(wp.ceil(u - radius - _HALF) - _ONE, _ZERO)
-        c1 = wp.min(wp.floor(u + radius - _HALF) + _ONE, w - _ONE)
-        r0 = wp.max(wp.ceil(v - radius - _HALF) - _ONE, _ZERO)
-        r1 = wp.min(wp.floor(v + radius - _HALF) + _ONE, h - _ONE)
+        c0 = wp.max(wp.ceil(u - radius - HALF) - ONE, ZERO)
+        c1 = wp.min(wp.floor(u + radius - HALF) + ONE, w - ONE)
+        r0 = wp.max(wp.ceil(v - radius - HALF) - ONE, ZERO)
+        r1 = wp.min(wp.floor(v + radius - HALF) + ONE, h - ONE)
         if c0 > c1 or r0 > r1:
             return
         rr = radius * radius
         for row in range(int(r0), int(r1) + 1):
-            dy = wp.float64(row) + _HALF - v
+            dy = wp.float64(row) + HALF - v
             for col in range(int(c0), int(c1) + 1):
-                dx = wp.float64(col) + _HALF - u
+                dx = wp.float64(col) + HALF - u
                 if dx * dx + dy * dy <= rr:
                     insert(keys, (base + row * width + col) * k, k, key)
 

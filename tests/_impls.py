@@ -10,7 +10,7 @@ import warp as wp
 import camkernels as ck
 from camkernels import reference
 
-wp.config.quiet = True
+wp.config.log_level = wp.LOG_WARNING
 wp.init()
 
 
@@ -28,3 +28,8 @@ DEVICES = _devices()
 
 RENDER_POINTS = {"reference": reference.render_points}
 RENDER_POINTS.update({f"warp-{d}": functools.partial(ck.render_points, device=d) for d in DEVICES})
+
+RENDER_MESH = {"reference": reference.render_mesh}
+for _d in DEVICES:
+    RENDER_MESH[f"warp-auto-{_d}"] = functools.partial(ck.render_mesh, device=_d)
+    RENDER_MESH[f"warp-raycast-{_d}"] = functools.partial(ck.render_mesh, device=_d, method="raycast")

@@ -142,9 +142,18 @@ class AffineCamera(Camera):
     def back_project(self, uv: Any, depth: Any) -> np.ndarray:
         return (self.cam_from_img(uv, depth) - self.t) @ self.R
 
-    def rays(self, uv: Any) -> tuple[np.ndarray, np.ndarray]:
-        o = self.back_project(uv, 0.0)
-        return o, np.broadcast_to(self.R[2], o.shape).copy()
+    def raster_stage(self) -> tuple[np.ndarray, bool, np.ndarray]:
+        """``[P; r3 t3]`` with P the affine matrix (w = 1), parallel along r3."""
+        return np.vstack([self.matrix(), np.append(self.R[2], self.t[2])]), False, self.R[2].copy()
+
+    def ray_stage(self) -> tuple[np.ndarray, np.ndarray]:
+        """Origin: ``R^T ((K2^-1 ((u, v) - x0), 0) - t)`` (depth 0); direction: r3."""
+        Rt = self.R.T
+        Kinv = np.linalg.inv(self.K2)
+        Ao = np.column_stack([Rt[:, :2] @ Kinv, -(Rt[:, :2] @ (Kinv @ self.x0)) - Rt @ self.t])
+        Ad = np.zeros((3, 3))
+        Ad[:, 2] = self.R[2]
+        return Ao, Ad
 
     def _repr_fields(self) -> str:
         return f"K2={self.K2.tolist()}, x0={self.x0.tolist()}"

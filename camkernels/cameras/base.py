@@ -105,10 +105,25 @@ class Camera(abc.ABC):
             (N, world_dim) float64 world points; ``project`` maps them back to (uv, depth).
         """
 
+    def ray_stage(self) -> tuple[np.ndarray, np.ndarray]:
+        """Matrices ``(Ao, Ad)``, each (world_dim, image_dim + 1), of the viewing rays of models
+        whose rays are affine in the pixel: ``origin = Ao @ (uv, 1)``, ``direction = Ad @ (uv, 1)``
+        (see :meth:`rays`). The Warp ray casters use the same matrices."""
+        raise TypeError(f"{type(self).__name__} has no affine ray stage")
+
+    def raster_stage(self) -> tuple[np.ndarray, bool, np.ndarray]:
+        """For models that image straight lines as straight lines (the rasterizer's cameras):
+        ``(H, central, anchor)`` with H (4, 4) mapping (X, 1) to (x, y, w, depth), pixels
+        ``(x / w, y / w)``; ``central`` says whether rays leave one centre (``anchor`` = that
+        centre) or are parallel (``anchor`` = their direction, along which depth grows)."""
+        raise TypeError(f"{type(self).__name__} does not image straight lines as straight lines")
+
     def rays(self, uv: Any) -> tuple[np.ndarray, np.ndarray]:
         """Viewing rays of image points, parametrised by depth: ``X(s) = origin + s * direction``
         has depth ``s`` and projects to ``uv`` (models with ``straight_rays`` only).
 
+        Args:
+            uv: (N, 2) pixels (line camera: (N,)).
         Returns:
             origin (N, world_dim) float64 (the point at depth 0) and direction (N, world_dim)
             float64 (the change of the world point per unit of depth).
@@ -117,8 +132,9 @@ class Camera(abc.ABC):
             raise TypeError(f"{type(self).__name__} pixels back-project to curves, not rays; "
                             "use back_project(uv, depth)")
         uv = _checks.image_coords(uv, "uv", self.image_dim)
-        o = self.back_project(uv, 0.0)
-        return o, self.back_project(uv, 1.0) - o
+        uv = uv[:, None] if uv.ndim == 1 else uv
+        Ao, Ad = self.ray_stage()
+        return apply_linear(Ao, uv), apply_linear(Ad, uv)
 
     def _image_coords(self, uv: Any) -> np.ndarray:
         return _checks.image_coords(uv, "uv", self.image_dim)

@@ -73,6 +73,11 @@ class LineCamera(Camera):
         K2[1, 0] = 0.0
         return K2, R2, self.center
 
+    def ray_stage(self) -> tuple[np.ndarray, np.ndarray]:
+        """Origin: the centre c; direction ``M^-1 (u, 1)`` (depth rate 1)."""
+        Minv = np.linalg.inv(self.P[:, :2])
+        return np.column_stack([np.zeros(2), self.center]), Minv.copy()
+
     def linear_stage(self) -> np.ndarray:
         """The normalised P: camera coordinates (x, w) with w the depth."""
         return self.P.copy()

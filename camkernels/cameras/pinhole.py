@@ -137,9 +137,18 @@ class Pinhole(Camera):
         cam = self.cam_from_img(uv, depth)
         return (cam - self.t) @ self.R
 
-    def rays(self, uv: Any) -> tuple[np.ndarray, np.ndarray]:
-        d = self.cam_from_img(uv, 1.0) @ self.R
-        return np.broadcast_to(self.center, d.shape).copy(), d
+    def raster_stage(self) -> tuple[np.ndarray, bool, np.ndarray]:
+        """``[K [R | t]; r3 t3]``, central, anchored at C."""
+        Rt = np.column_stack([self.R, self.t])
+        return np.vstack([self.K @ Rt, Rt[2]]), True, self.center
+
+    def ray_stage(self) -> tuple[np.ndarray, np.ndarray]:
+        """Origin: the centre C; direction: ``R^T K^-1 (u, v, 1)`` (camera z = 1)."""
+        Ao = np.zeros((3, 3))
+        Ao[:, 2] = self.center
+        Kinv = np.linalg.inv(self.K)
+        Kinv[2] = (0.0, 0.0, 1.0)
+        return Ao, self.R.T @ Kinv
 
     def _repr_fields(self) -> str:
         return f"fx={self.fx:g}, fy={self.fy:g}, cx={self.cx:g}, cy={self.cy:g}, skew={self.skew:g}"

@@ -83,27 +83,39 @@ class ProjectiveCamera(Camera):
         o, d = self.rays(uv)
         return o + _checks.depth_values(depth, len(o))[:, None] * d
 
+    def raster_stage(self) -> tuple[np.ndarray, bool, np.ndarray]:
+        """Finite: the pinhole's. At infinity: ``[P; (d, 0)]``, parallel along d."""
+        if self._pinhole is not None:
+            return self._pinhole.raster_stage()
+        return self.linear_stage(), False, self._d.copy()
+
+    def ray_stage(self) -> tuple[np.ndarray, np.ndarray]:
+        """Finite cameras: the pinhole's. Cameras at infinity have rational rays (see rays)."""
+        return self.pinhole.ray_stage()
+
+    def ray_inverse(self) -> np.ndarray:
+        """At infinity: ``Q^-1`` of ``Q = [P; (d, 0)]`` (4, 4), which maps (X, 1) to
+        (x, y, w, depth); the ray of (u, v) is ``Q^-1 (lam u, lam v, lam, s)`` with lam fixed by
+        the last coordinate being 1."""
+        return np.linalg.inv(self.linear_stage())
+
     def rays(self, uv: Any) -> tuple[np.ndarray, np.ndarray]:
         if self._pinhole is not None:
             return self._pinhole.rays(uv)
         uv = self._image_coords(uv)
-        # The ray {X : P X ~ (u, v, 1)} is parallel to d; its point at depth 0 solves
-        # (P^1 - u P^3) X = 0, (P^2 - v P^3) X = 0, d . X = 0.
-        P, d = self.P, self._d
-        A = np.empty((len(uv), 3, 3))
-        b = np.empty((len(uv), 3))
-        A[:, 0] = P[0, :3] - uv[:, :1] * P[2, :3]
-        A[:, 1] = P[1, :3] - uv[:, 1:2] * P[2, :3]
-        A[:, 2] = d
-        b[:, 0] = -(P[0, 3] - uv[:, 0] * P[2, 3])
-        b[:, 1] = -(P[1, 3] - uv[:, 1] * P[2, 3])
-        b[:, 2] = 0.0
+        q = self.ray_inverse()
+        u, v = uv[:, 0], uv[:, 1]
         with np.errstate(all="ignore"):
-            ok = np.abs(np.linalg.det(A)) > 1e-300
-            origin = np.full((len(uv), 3), np.nan)
-            if ok.any():
-                origin[ok] = np.linalg.solve(A[ok], b[ok][..., None])[..., 0]
-        return origin, np.broadcast_to(d, origin.shape).copy()
+            lam = 1.0 / ((q[3, 0] * u + q[3, 1] * v) + q[3, 2])   # at depth 0
+            dlam = -q[3, 3] * lam                                 # change per unit depth
+            origin = np.column_stack([((q[k, 0] * (lam * u) + q[k, 1] * (lam * v)) + q[k, 2] * lam)
+                                      for k in range(3)])
+            direction = np.column_stack([((q[k, 0] * (dlam * u) + q[k, 1] * (dlam * v))
+                                          + q[k, 2] * dlam) + q[k, 3] for k in range(3)])
+        bad = ~np.isfinite(lam)
+        origin[bad] = np.nan
+        direction[bad] = np.nan
+        return origin, direction
 
     def _repr_fields(self) -> str:
         return f"{self.classification}"

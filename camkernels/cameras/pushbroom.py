@@ -90,6 +90,14 @@ class LinearPushbroom(Camera):
                              -np.full_like(u, self.P[2, 3])])
         return np.linalg.solve(self.P[:, :3], b.T).T
 
+    def ray_stage(self) -> tuple[np.ndarray, np.ndarray]:
+        """``X(s) = M^-1 ((u, v s, s) - p4)``: origin ``M^-1 (u e1 - p4)`` (the sensor centre
+        C(u)), direction ``M^-1 (0, v, 1)``."""
+        Minv = np.linalg.inv(self.P[:, :3])
+        Ao = np.column_stack([Minv[:, 0], np.zeros(3), -(Minv @ self.P[:, 3])])
+        Ad = np.column_stack([np.zeros(3), Minv[:, 1], Minv[:, 2]])
+        return Ao, Ad
+
     def linear_stage(self) -> np.ndarray:
         """The normalised P: camera coordinates (u, y, w) with w the depth."""
         return self.P.copy()

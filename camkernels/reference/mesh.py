@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from .. import _checks, _render_args
-from ..cameras.base import Camera
+from ..cameras.base import Camera, apply_linear
 from ..cameras.paraperspective import ParaPerspective
 from ..conventions import pixel_centers
 from ..results import MeshBuffers
@@ -144,11 +144,10 @@ def _render_one(V, F, cam, args, cull, want_amb, eps, rtol):
             best_b = np.where(better[:, None], b[rows, order].astype(np.float32), best_b)
             best_s = np.where(better, s[rows, order], best_s)
             if want_amb:
-                su, bu = layers_u[li]
-                grads = [(bu - b) / _STEP]
-                if layers_v is not None:
-                    grads.append((layers_v[li][1] - b) / _STEP)
                 with np.errstate(invalid="ignore", divide="ignore"):
+                    grads = [(layers_u[li][1] - b) / _STEP]
+                    if layers_v is not None:
+                        grads.append((layers_v[li][1] - b) / _STEP)
                     gn = np.sqrt(sum(g * g for g in grads))
                     dist = np.min(b / gn, axis=2)
                     tol = rtol * np.abs(s) + 1e-300
@@ -192,50 +191,64 @@ def _f32(x):
         return x.astype(np.float32) + np.float32(0.0)
 
 
+def _dot(a, b):
+    """a . b over the last axis, as the kernels evaluate it: (a0 b0 + a1 b1) + a2 b2."""
+    return (a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]) + a[..., 2] * b[..., 2]
+
+
+def _cross(a, b):
+    """a x b over the last axis, component by component as in the kernels."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack(np.broadcast_arrays(a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), -1)
+
+
 def _intersect(cam: Camera, V, F, uv, cull):
     """Layers of (depth (P, T), barycentrics (P, T, nb)) of each pixel's preimage with each face;
-    NaN depth where there is no intersection."""
+    NaN depth where there is no intersection. Every operation is written out in the order the
+    Warp ray caster uses, so the two agree bit for bit."""
     if isinstance(cam, ParaPerspective):
         return _intersect_curve(cam, V, F, uv, cull)
     O, D = cam.rays(uv)
     if cam.world_dim == 2:
         return [_intersect_segments(O, D, V, F, cull)]
     v0, v1, v2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-    e1, e2 = v1 - v0, v2 - v0
+    e1, e2 = (v1 - v0)[None], (v2 - v0)[None]
+    Dp, Op = D[:, None, :], O[:, None, :]
     with np.errstate(all="ignore"):
-        pvec = np.cross(D[:, None, :], e2[None])
-        det = np.einsum("ptk,tk->pt", pvec, e1)
+        # Moeller-Trumbore with the depth-rate direction D: the ray parameter is the depth
+        pvec = _cross(Dp, e2)
+        det = _dot(e1, pvec)
         inv = 1.0 / det
-        tvec = O[:, None, :] - v0[None]
-        b1 = np.einsum("ptk,ptk->pt", tvec, pvec) * inv
-        qvec = np.cross(tvec, e1[None])
-        b2 = np.einsum("pk,ptk->pt", D, qvec) * inv
-        s = np.einsum("tk,ptk->pt", e2, qvec) * inv
-        bad = ~np.isfinite(inv) | (det == 0)
+        tvec = Op - v0[None]
+        b1 = _dot(tvec, pvec) * inv
+        qvec = _cross(tvec, e1)
+        b2 = _dot(Dp, qvec) * inv
+        s = _dot(e2, qvec) * inv
+        bad = (det == 0) | ~np.isfinite(s)
         if cull:
-            n = np.cross(e1, e2)
-            bad |= ~(D @ n.T < 0)
-    s = np.where(bad, np.nan, s)
-    b = np.stack([1.0 - b1 - b2, b1, b2], axis=2)
+            bad |= ~(_dot(Dp, _cross(e1, e2)) < 0)
+        s = np.where(bad, np.nan, s)
+        b = np.stack([(1.0 - b1) - b2, b1, b2], axis=2)
     return [(s, b)]
 
 
 def _intersect_segments(O, D, V, F, cull):
     v0, v1 = V[F[:, 0]], V[F[:, 1]]
-    e = v1 - v0
+    ex, ey = (v1[:, 0] - v0[:, 0])[None], (v1[:, 1] - v0[:, 1])[None]
+    dx, dy = D[:, None, 0], D[:, None, 1]
     with np.errstate(all="ignore"):
-        # O + s D = v0 + beta e  ->  [D, -e] (s, beta) = v0 - O
-        det = D[:, None, 0] * (-e[None, :, 1]) - D[:, None, 1] * (-e[None, :, 0])
+        # O + s D = v0 + beta e
+        det = ex * dy - ey * dx
         rx = v0[None, :, 0] - O[:, None, 0]
         ry = v0[None, :, 1] - O[:, None, 1]
-        s = (rx * (-e[None, :, 1]) - ry * (-e[None, :, 0])) / det
-        beta = (D[:, None, 0] * ry - D[:, None, 1] * rx) / det
+        s = (ex * ry - ey * rx) / det
+        beta = (dx * ry - dy * rx) / det
         bad = (det == 0) | ~np.isfinite(s)
         if cull:
-            n = np.column_stack([e[:, 1], -e[:, 0]])
-            bad |= ~(D @ n.T < 0)
+            bad |= ~(dx * ey - dy * ex < 0)   # normal (e_y, -e_x) against D
     s = np.where(bad, np.nan, s)
-    return s, np.stack([1.0 - beta, beta], axis=2)
+    return s, np.stack(np.broadcast_arrays(1.0 - beta, beta), axis=2)
 
 
 def _intersect_curve(cam: ParaPerspective, V, F, uv, cull):
@@ -243,40 +256,39 @@ def _intersect_curve(cam: ParaPerspective, V, F, uv, cull):
     for ``g`` in (0, 2 / Z); a plane n . X = c meets it where
     ``-n_z Z^2 g^2 + (2 n_z Z - c) g + (n_x a + n_y b) = 0``."""
     K, zb = cam.K, cam.zbar
-    Vc = V @ cam.R.T + cam.t
+    Vc = apply_linear(cam.linear_stage(), V)
     v0, v1, v2 = Vc[F[:, 0]], Vc[F[:, 1]], Vc[F[:, 2]]
     e1, e2 = v1 - v0, v2 - v0
-    n = np.cross(e1, e2)
-    cpl = np.einsum("tk,tk->t", n, v0)
+    n = _cross(e1, e2)
+    cpl = _dot(n, v0)
     bb = (uv[:, 1] - K[1, 2]) / K[1, 1]
     aa = ((uv[:, 0] - K[0, 2]) - K[0, 1] * bb) / K[0, 0]
-    alpha = -n[None, :, 2] * zb * zb
-    beta = 2.0 * n[None, :, 2] * zb - cpl[None]
+    zz = zb * zb
+    alpha = (-n[None, :, 2]) * zz
+    beta = (2.0 * zb) * n[None, :, 2] - cpl[None]
     gamma = n[None, :, 0] * aa[:, None] + n[None, :, 1] * bb[:, None]
+    d00, d01, d11 = _dot(e1, e1), _dot(e1, e2), _dot(e2, e2)
+    den = d00 * d11 - d01 * d01
     with np.errstate(all="ignore"):
-        disc = beta * beta - 4.0 * alpha * gamma
+        disc = beta * beta - (4.0 * alpha) * gamma
         sq = np.sqrt(disc)
         q = -0.5 * (beta + np.where(beta >= 0, sq, -sq))
         lin = alpha == 0
         g1 = np.where(lin, -gamma / beta, q / alpha)
         g2 = np.where(lin, np.nan, gamma / q)
-        d00, d01, d11 = (np.einsum("tk,tk->t", e1, e1), np.einsum("tk,tk->t", e1, e2),
-                         np.einsum("tk,tk->t", e2, e2))
-        den = d00 * d11 - d01 * d01
         layers = []
         for g in (g1, g2):
             g = np.where((disc >= 0) & (g > 0) & (g < 2.0 / zb), g, np.nan)
-            X = np.stack([aa[:, None] / g, bb[:, None] / g, 2.0 * zb - zb * zb * g], axis=2)
+            X = np.stack(np.broadcast_arrays(aa[:, None] / g, bb[:, None] / g, 2.0 * zb - zz * g), axis=2)
             r = X - v0[None]
-            d20 = np.einsum("ptk,tk->pt", r, e1)
-            d21 = np.einsum("ptk,tk->pt", r, e2)
+            d20, d21 = _dot(r, e1[None]), _dot(r, e2[None])
             b1 = (d11 * d20 - d01 * d21) / den
             b2 = (d00 * d21 - d01 * d20) / den
             s = X[..., 2]
             bad = ~np.isfinite(s) | (den == 0)[None]
             if cull:
-                tang = np.stack([aa[:, None] / (g * g * zb * zb), bb[:, None] / (g * g * zb * zb),
-                                 np.ones_like(g)], axis=2)
-                bad |= ~(np.einsum("ptk,tk->pt", tang, n) < 0)
-            layers.append((np.where(bad, np.nan, s), np.stack([1.0 - b1 - b2, b1, b2], axis=2)))
+                gg = (g * g) * zz
+                tang = np.stack(np.broadcast_arrays(aa[:, None] / gg, bb[:, None] / gg, np.ones_like(g)), axis=2)
+                bad |= ~(_dot(tang, n[None]) < 0)
+            layers.append((np.where(bad, np.nan, s), np.stack([(1.0 - b1) - b2, b1, b2], axis=2)))
     return layers

@@ -1,0 +1,319 @@
+"""Triangle meshes through the Warp kernels: depth, face and barycentric buffers by rasterization
+or ray casting. Same arguments, results and semantics as ``camkernels.reference.render_mesh``."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from . import _arrays, _checks, _render_args
+from .cameras.base import Camera, apply_linear
+from .cameras.paraperspective import ParaPerspective
+from .reference.mesh import mesh_arrays
+from .results import MeshBuffers
+
+#: Camera kinds whose images of straight lines are straight: the rasterizer is exact for them.
+RASTER_KINDS = ("pinhole", "projective_at_infinity", "affine")
+#: Depth pieces the para-perspective caster splits each pixel's preimage curve into.
+CURVE_PIECES = 16
+_BOX_PAD = 1e-6  # relative enlargement of the float32 BVH boxes around the float64 faces
+
+
+def _kernels():
+    from .kernels import mesh as km
+
+    return km
+
+
+class DeviceMesh:
+    """A mesh uploaded to a Warp device, with its BVH built on first use and kept, so that many
+    renders (cameras, calls) share one build. Pass it as ``vertices`` with ``faces=None``.
+
+    Attributes:
+        vertices: (V, 3) float64 numpy copy ((V, 2) for 2D segment meshes).
+        faces: (F, 3) int64 numpy copy ((F, 2) segments).
+        device: the Warp device name.
+        bvh_build_ms: time of the BVH build in milliseconds (None until built).
+    """
+
+    def __init__(self, vertices: Any, faces: Any, *, dim: int = 3, device: str | None = None,
+                 bvh: str = "sah") -> None:
+        wp = _arrays.warp()
+        self.device = _arrays.resolve_device(device, None)
+        self.world_dim = dim
+        V = _checks.points_array(vertices, "vertices", dim).astype(np.float64)
+        F = _checks.faces_array(faces, len(V), arity=dim)
+        if len(F) > 2**31 - 1:
+            raise ValueError(f"faces: at most 2**31 - 1 faces, got {len(F)}")
+        if bvh not in ("sah", "lbvh", "median"):
+            raise ValueError(f"bvh must be 'sah', 'lbvh' or 'median', got {bvh!r}")
+        self.vertices, self.faces = V, F
+        self._bvh_kind = bvh
+        self.V = wp.array(V, dtype=wp.float64, device=self.device)
+        self.F = wp.array(F.astype(np.int32), dtype=wp.int32, device=self.device)
+        ok = np.all(np.isfinite(V[F]), axis=(1, 2)) if len(F) else np.zeros(0, bool)
+        self.valid_faces = np.nonzero(ok)[0]
+        used = V[F[self.valid_faces]].reshape(-1, dim) if len(self.valid_faces) else np.zeros((0, dim))
+        self.bounds = (used.min(0), used.max(0)) if len(used) else None
+        self._bvh = None
+        self.bvh_build_ms: float | None = None
+
+    def boxes(self, V: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """float32 boxes (lowers, uppers) of the valid faces, enlarged to contain the float64
+        faces with a margin for the float32 traversal."""
+        V = self.vertices if V is None else V
+        P = V[self.faces[self.valid_faces]]
+        lo, hi = P.min(1), P.max(1)
+        if self.world_dim == 2:
+            lo = np.column_stack([lo, np.full(len(lo), -1.0)])
+            hi = np.column_stack([hi, np.full(len(hi), 1.0)])
+        scale = np.maximum(np.abs(lo).max(1, initial=0), np.abs(hi).max(1, initial=0))[:, None]
+        pad = _BOX_PAD * (1.0 + scale) + (hi - lo) * _BOX_PAD
+        lo32 = np.nextafter((lo - pad).astype(np.float32), np.float32(-np.inf))
+        hi32 = np.nextafter((hi + pad).astype(np.float32), np.float32(np.inf))
+        return lo32, hi32
+
+    def build(self, V: np.ndarray | None = None):
+        """(bvh, items) for the given vertex coordinates (default: the mesh's own)."""
+        wp = _arrays.warp()
+        lo, hi = self.boxes(V)
+        t = time.perf_counter()
+        bvh = wp.Bvh(wp.array(lo, dtype=wp.vec3f, device=self.device),
+                     wp.array(hi, dtype=wp.vec3f, device=self.device), constructor=self._bvh_kind)
+        wp.synchronize_device(self.device)
+        ms = 1e3 * (time.perf_counter() - t)
+        items = wp.array(self.valid_faces.astype(np.int32), dtype=wp.int32, device=self.device)
+        return bvh, items, ms
+
+    def bvh(self):
+        """The world-space BVH over the valid faces and the map from its items to face indices."""
+        if self._bvh is None:
+            bvh, items, ms = self.build()
+            self._bvh = (bvh, items)
+            self.bvh_build_ms = ms
+        return self._bvh
+
+
+def prepare_mesh(vertices: Any, faces: Any = None, *, device: str | None = None,
+                 bvh: str = "sah", dim: int = 3) -> DeviceMesh:
+    """Upload a mesh once for many renders (the BVH is built on first ray cast and reused).
+
+    Args:
+        vertices: (V, 3) float vertices, or a ``trimesh.Trimesh`` (then ``faces=None``);
+            (V, 2) with ``dim=2`` for line-camera segment meshes.
+        faces: (F, 3) integer faces ((F, 2) segments).
+        device: Warp device (default "cpu").
+        bvh: BVH constructor for the ray casters: "sah" (best queries), "lbvh" (fast build on
+            GPU), "median".
+    """
+    if faces is None and hasattr(vertices, "vertices") and hasattr(vertices, "faces"):
+        vertices, faces = np.asarray(vertices.vertices), np.asarray(vertices.faces)
+    if faces is None:
+        raise TypeError("faces must be given (an (F, 3) integer array) unless vertices is a mesh")
+    return DeviceMesh(vertices, faces, dim=dim, device=device, bvh=bvh)
+
+
+def _depth_span(cam: Camera, bounds, near: float, far: float) -> tuple[float, float]:
+    """Depths at which a hit can lie: the clip range and the model's domain, cut to the depth
+    range of the mesh's bounding box (depth is affine in X for every ray-cast model)."""
+    lo_b, hi_b = bounds
+    dim = len(lo_b)
+    corners = np.array(np.meshgrid(*[[lo_b[k], hi_b[k]] for k in range(dim)], indexing="ij")).reshape(dim, -1).T
+    A = cam.linear_stage()
+    if isinstance(cam, ParaPerspective) or cam.kind in ("pinhole", "affine"):
+        dep = apply_linear(A, corners)[:, 2]
+    elif cam.kind == "projective_at_infinity":
+        dep = apply_linear(A, corners)[:, 3]
+    elif cam.kind == "pushbroom":
+        dep = apply_linear(A, corners)[:, 2]
+    else:  # line
+        dep = apply_linear(A, corners)[:, 1]
+    dlo, dhi = cam.depth_domain
+    s0 = max(near, dep.min(), dlo if np.isfinite(dlo) else -np.inf)
+    s1 = min(far, dep.max(), dhi if np.isfinite(dhi) else np.inf)
+    pad = 1e-6 * (1.0 + abs(dep).max())
+    return s0 - pad, s1 + pad
+
+
+def render_mesh(vertices: Any, faces: Any, camera: Any, width: int, height: int | None, *,
+                method: str = "auto", near: float | None = None, far: float | None = None,
+                cull_backfaces: bool = False, device: str | None = None,
+                as_numpy: bool = True) -> MeshBuffers:
+    """Depth, face and barycentric buffers of a triangle mesh on a Warp device.
+
+    Args:
+        vertices: (V, 3) float world vertices, a ``trimesh.Trimesh`` (``faces=None``), or a
+            ``DeviceMesh`` from :func:`prepare_mesh` (``faces=None``; its BVH is reused).
+            The line camera takes (V, 2) vertices and (F, 2) segments.
+        faces: (F, 3) integer faces.
+        camera: a camera model, or a sequence of cameras of one model (a batch).
+        width, height: image size in pixels (line camera: ``height`` None or 1).
+        method: "raster" (pinhole, projective and affine cameras: exact there), "raycast"
+            (every model: rays from ``rays``, the para-perspective camera's curves), or "auto"
+            (the rasterizer where it is exact, else the caster).
+        near, far: inclusive depth clip range.
+        cull_backfaces: skip faces whose outward normal ``(v1 - v0) x (v2 - v0)`` points away
+            from the camera.
+        device: Warp device; default the ``DeviceMesh``'s, else "cpu".
+        as_numpy: numpy results (default) or Warp arrays on ``device``.
+
+    Returns:
+        ``MeshBuffers``: depth float32 ([M,] H, W) ``+inf`` empty, face int64 ``-1`` empty, bary
+        float32 ([M,] H, W, 3) weights of ``faces[face]``'s vertices, zeros where empty.
+    """
+    args = _render_args.render_args(camera, width, height, near=near, far=far)
+    if not isinstance(cull_backfaces, (bool, np.bool_)):
+        raise TypeError(f"cull_backfaces must be a bool, got {type(cull_backfaces).__name__}")
+    if method not in ("auto", "raster", "raycast"):
+        raise ValueError(f"method must be 'auto', 'raster' or 'raycast', got {method!r}")
+    cams = args.cameras
+    kind = cams[0].kind
+    if method == "auto":
+        method = "raster" if kind in RASTER_KINDS else "raycast"
+    if method == "raster" and kind not in RASTER_KINDS:
+        raise ValueError(f"method='raster' is exact only for cameras that image lines as lines "
+                         f"(pinhole, projective, affine); {type(cams[0]).__name__} needs 'raycast'")
+    if isinstance(vertices, DeviceMesh):
+        if faces is not None:
+            raise TypeError("faces must be None when vertices is a DeviceMesh")
+        mesh = vertices
+        if device is not None and _arrays.resolve_device(device, None) != mesh.device:
+            raise ValueError(f"device {device!r} differs from the DeviceMesh's {mesh.device!r}")
+    else:
+        V, F = mesh_arrays(vertices, faces, cams[0])
+        mesh = DeviceMesh(V, F, dim=cams[0].world_dim, device=device)
+    if mesh.world_dim != cams[0].world_dim:
+        raise ValueError(f"a {type(cams[0]).__name__} needs a {cams[0].world_dim}D mesh, got {mesh.world_dim}D")
+    wp = _arrays.warp()
+    dev = mesh.device
+    m, H, W = len(cams), args.height, args.width
+    n = m * H * W
+    depth = wp.empty(n, dtype=wp.float32, device=dev)
+    face = wp.empty(n, dtype=wp.int64, device=dev)
+    bary = wp.empty((n, mesh.world_dim), dtype=wp.float32, device=dev)
+    empty_mesh = len(mesh.valid_faces) == 0
+    if method == "raster":
+        _raster(mesh, cams, args, bool(cull_backfaces), depth, face, bary)
+    elif isinstance(cams[0], ParaPerspective):
+        for i, cam in enumerate(cams):
+            sl = slice(i * H * W, (i + 1) * H * W)
+            _curvecast(mesh, cam, args, bool(cull_backfaces), empty_mesh, depth[sl], face[sl], bary[sl])
+    else:
+        _raycast(mesh, cams, args, bool(cull_backfaces), empty_mesh, depth, face, bary)
+    shape = args.shape(with_k=False)
+    return MeshBuffers(depth=_arrays.finish(depth, shape, as_numpy),
+                       face=_arrays.finish(face, shape, as_numpy),
+                       bary=_arrays.finish(bary, shape + (mesh.world_dim,), as_numpy))
+
+
+def raster_params(camera: Camera):
+    """The rasterizer's parameters of one camera (a ``kernels.mesh.RasterCam``)."""
+    wp = _arrays.warp()
+    km = _kernels()
+    H, central, anchor = camera.raster_stage()
+    p = km.RasterCam()
+    p.H = wp.mat44d(H)
+    p.anchor = wp.vec3d(anchor)
+    p.central = 1 if central else 0
+    p.lo, p.hi = camera.depth_domain
+    return p
+
+
+def raster_cameras(cams, device: str):
+    """The rasterizer's per-camera parameters as a Warp array."""
+    wp = _arrays.warp()
+    return wp.array([raster_params(c) for c in cams], dtype=_kernels().RasterCam, device=device)
+
+
+def _raster(mesh: DeviceMesh, cams, args, cull: bool, depth, face, bary) -> None:
+    wp = _arrays.warp()
+    km = _kernels()
+    dev = mesh.device
+    m, H, W = len(cams), args.height, args.width
+    nf = len(mesh.faces)
+    rc = raster_cameras(cams, dev)
+    keys = wp.full(m * H * W, int(np.iinfo(np.int64).max), dtype=wp.int64, device=dev)
+    if nf:
+        bbox = wp.empty(m * nf, dtype=wp.vec4i, device=dev)
+        tiles = wp.empty(m * nf, dtype=wp.int64, device=dev)
+        wp.launch(km.raster_setup, dim=(m, nf), inputs=[mesh.V, mesh.F, rc, W, H, args.near,
+                                                        args.far, int(cull), bbox, tiles], device=dev)
+        offsets = wp.empty_like(tiles)
+        wp.utils.array_scan(tiles, offsets, inclusive=False)
+        total = int(offsets[m * nf - 1:].numpy()[0] + tiles[m * nf - 1:].numpy()[0])
+        step = 1 << 30
+        for u0 in range(0, total, step):
+            wp.launch(km.raster, dim=min(step, total - u0),
+                      inputs=[mesh.V, mesh.F, rc, W, H, args.near, args.far, offsets, bbox,
+                              wp.int64(u0), keys], device=dev)
+    wp.launch(km.raster_resolve, dim=m * H * W, inputs=[mesh.V, mesh.F, rc, W, H, keys, depth,
+                                                        face, bary], device=dev)
+
+
+def _ray_params(cams, device: str):
+    wp = _arrays.warp()
+    km = _kernels()
+    if cams[0].kind == "projective_at_infinity":
+        out = []
+        for c in cams:
+            p = km.InfRays()
+            p.Qinv = wp.mat44d(c.ray_inverse())
+            out.append(p)
+        return "projective_at_infinity", wp.array(out, dtype=km.InfRays, device=device)
+    out = []
+    for c in cams:
+        Ao, Ad = c.ray_stage()
+        p = km.RayStage()
+        if c.image_dim == 1:  # (u, 1) columns -> (u, v, 1) with a zero v column, z row zero
+            Ao = np.vstack([np.column_stack([Ao[:, 0], np.zeros(2), Ao[:, 1]]), np.zeros(3)])
+            Ad = np.vstack([np.column_stack([Ad[:, 0], np.zeros(2), Ad[:, 1]]), np.zeros(3)])
+        p.Ao = wp.mat33d(Ao)
+        p.Ad = wp.mat33d(Ad)
+        out.append(p)
+    return "stage", wp.array(out, dtype=km.RayStage, device=device)
+
+
+def _raycast(mesh: DeviceMesh, cams, args, cull, empty_mesh, depth, face, bary) -> None:
+    wp = _arrays.warp()
+    km = _kernels()
+    dev = mesh.device
+    m, H, W = len(cams), args.height, args.width
+    if empty_mesh:
+        spans = np.array([[1.0, 0.0]] * m)
+        bvh_id, items = 0, wp.zeros(1, dtype=wp.int32, device=dev)
+    else:
+        spans = np.array([_depth_span(c, mesh.bounds, args.near, args.far) for c in cams])
+        bvh, items = mesh.bvh()
+        bvh_id = bvh.id
+    which, params = _ray_params(cams, dev)
+    lo, hi = cams[0].depth_domain
+    wp.launch(km.RAYCAST[which], dim=m * H * W,
+              inputs=[mesh.V, mesh.F, items, wp.uint64(bvh_id), params,
+                      wp.array(spans, dtype=wp.float64, device=dev), W, H, args.near, args.far,
+                      lo, hi, int(cull), depth, face, bary], device=dev)
+
+
+def _curvecast(mesh: DeviceMesh, cam: ParaPerspective, args, cull, empty_mesh, depth, face, bary) -> None:
+    """Para-perspective: a camera-frame BVH (built for this camera) and the curve caster."""
+    wp = _arrays.warp()
+    km = _kernels()
+    from .kernels.cameras import paraperspective as kpara
+
+    dev = mesh.device
+    H, W = args.height, args.width
+    Vc = apply_linear(cam.linear_stage(), mesh.vertices)
+    if empty_mesh:
+        span = np.array([[1.0, 0.0]])
+        bvh_id, items = 0, wp.zeros(1, dtype=wp.int32, device=dev)
+    else:
+        span = np.array([_depth_span(cam, mesh.bounds, args.near, args.far)])
+        bvh, items, _ = mesh.build(Vc)
+        bvh_id = bvh.id
+    Vd = wp.array(Vc, dtype=wp.float64, device=dev)
+    wp.launch(km.curvecast, dim=H * W,
+              inputs=[Vd, mesh.F, items, wp.uint64(bvh_id), kpara.params(cam),
+                      wp.array(span, dtype=wp.float64, device=dev), CURVE_PIECES, W, H, args.near,
+                      args.far, int(cull), depth, face, bary], device=dev)
+    wp.synchronize_device(dev)  # the camera-frame BVH is freed on return

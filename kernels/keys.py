@@ -1,0 +1,53 @@
+"""The ownership key shared by the point and mesh kernels.
+
+An int64 whose high word is the float32 depth's bits made order-preserving (signed: negative
+depths of affine cameras order correctly) and whose low word is the point / face index within the
+launch, so ``atomic_min`` keeps the smallest (depth32, index): nearest wins, ties go to the lower
+index, whatever the order of the atomics.
+"""
+
+import warp as wp
+
+EMPTY = wp.constant(wp.int64(0x7FFFFFFFFFFFFFFF))
+_LOW = wp.constant(wp.int64(0xFFFFFFFF))
+_WORD = wp.constant(wp.int64(0x100000000))
+_MAG = wp.constant(wp.int32(0x7FFFFFFF))
+ZERO = wp.constant(wp.float64(0.0))
+HALF = wp.constant(wp.float64(0.5))
+ONE = wp.constant(wp.float64(1.0))
+
+
+@wp.func
+def finite(x: wp.float64) -> bool:
+    """x is neither NaN nor infinite (inf - inf and NaN - NaN are NaN); plain arithmetic."""
+    return x - x == ZERO
+
+
+@wp.func
+def finite32(x: wp.float32) -> bool:
+    """float32 twin of ``finite``."""
+    return x - x == wp.float32(0.0)
+
+
+@wp.func
+def depth_key(d: wp.float32, i: wp.int32) -> wp.int64:
+    """Key of (depth, index): order-preserving depth bits * 2^32 + index."""
+    b = wp.cast(d, wp.int32)
+    if b < 0:
+        b = b ^ _MAG
+    return wp.int64(b) * _WORD + wp.int64(i)
+
+
+@wp.func
+def key_depth(key: wp.int64) -> wp.float32:
+    """The float32 depth of a key."""
+    b = wp.int32(key >> wp.int64(32))
+    if b < 0:
+        b = b ^ _MAG
+    return wp.cast(b, wp.float32)
+
+
+@wp.func
+def key_index(key: wp.int64) -> wp.int64:
+    """The launch-local index of a key."""
+    return key & _LOW

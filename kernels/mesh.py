@@ -1,0 +1,557 @@
+"""Warp mesh kernels: a rasterizer for the cameras that image lines as lines, and ray / curve
+casters on a BVH for every camera, all writing depth, face and barycentric buffers.
+
+Rasterizer (homogeneous 2D rasterization): each vertex goes to ``x = H (X, 1)`` (x, y, w and
+depth); a face's edge functions are ``E_i(p) = p . (x_j x x_k)`` for the pixel centre
+``p = (u, v, 1)``, its barycentrics ``b_i = E_i / sum E`` (perspective-correct) and its depth
+``sum b_i z_i`` (the exact ray/plane intersection). No near-plane clipping is needed. Ties on an
+edge are broken by moving the sample to ``p + (eps, eps^2)`` symbolically, and shared edges have
+exactly opposite edge functions, so a closed mesh covers each pixel centre exactly once per layer.
+Work is split in 8x8-pixel tiles of each face's bounding box, one thread per tile.
+
+Ray casters: a float32 BVH over slightly enlarged face boxes finds the candidates; each is tested
+with the reference's float64 formulas, written out in the same order, and the smallest
+(depth32, face) wins; the traversal limit shrinks as hits are found.
+"""
+
+import warp as wp
+
+from .cameras import paraperspective as kpara
+from .keys import EMPTY, ONE, ZERO, depth_key, finite, key_depth, key_index
+
+wp.set_module_options({"fuse_fp": False})
+
+TILE = 8
+
+
+@wp.struct
+class RasterCam:
+    H: wp.mat44d     # rows: x, y, w, depth of (X, 1)
+    anchor: wp.vec3d  # centre (central) or viewing direction (parallel)
+    central: int
+    lo: wp.float64    # open depth domain
+    hi: wp.float64
+
+
+@wp.struct
+class RayStage:
+    Ao: wp.mat33d  # origin = Ao (u, v, 1)
+    Ad: wp.mat33d  # direction = Ad (u, v, 1), unit depth rate
+
+
+@wp.struct
+class InfRays:
+    Qinv: wp.mat44d  # inverse of [P; (d, 0)] of a camera at infinity
+
+
+@wp.func
+def dot3(a: wp.vec3d, b: wp.vec3d) -> wp.float64:
+    """(a0 b0 + a1 b1) + a2 b2."""
+    return (a[0] * b[0] + a[1] * b[1]) + a[2] * b[2]
+
+
+@wp.func
+def cross3(a: wp.vec3d, b: wp.vec3d) -> wp.vec3d:
+    """a x b, component by component."""
+    return wp.vec3d(a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@wp.func
+def vertex(V: wp.array2d(dtype=wp.float64), i: int) -> wp.vec3d:
+    """Vertex i as a 3-vector (2D vertices get z = 0)."""
+    if V.shape[1] == 2:
+        return wp.vec3d(V[i, 0], V[i, 1], ZERO)
+    return wp.vec3d(V[i, 0], V[i, 1], V[i, 2])
+
+
+@wp.func
+def hom(H: wp.mat44d, X: wp.vec3d) -> wp.vec4d:
+    """H (X, 1)."""
+    return H * wp.vec4d(X[0], X[1], X[2], ONE)
+
+
+@wp.func
+def xyw(x: wp.vec4d) -> wp.vec3d:
+    return wp.vec3d(x[0], x[1], x[2])
+
+
+@wp.func
+def edge_inside(e: wp.float64, c: wp.vec3d) -> bool:
+    """e > 0 at the sample moved by (eps, eps^2): the tie rule on edges."""
+    if e != ZERO:
+        return e > ZERO
+    if c[0] != ZERO:
+        return c[0] > ZERO
+    return c[1] > ZERO
+
+
+@wp.func
+def raster_eval(x0: wp.vec4d, x1: wp.vec4d, x2: wp.vec4d, u: wp.float64, v: wp.float64) -> wp.vec4d:
+    """(depth, b0, b1, b2) of the face at pixel centre (u, v); depth NaN outside."""
+    a0 = xyw(x0)
+    a1 = xyw(x1)
+    a2 = xyw(x2)
+    c0 = cross3(a1, a2)
+    c1 = cross3(a2, a0)
+    c2 = cross3(a0, a1)
+    p = wp.vec3d(u, v, ONE)
+    e0 = dot3(c0, p)
+    e1 = dot3(c1, p)
+    e2 = dot3(c2, p)
+    s = (e0 + e1) + e2
+    nan = wp.float64(wp.nan)
+    if s == ZERO or not finite(s):
+        return wp.vec4d(nan, nan, nan, nan)
+    sg = ONE
+    if s < ZERO:
+        sg = -ONE
+    if not (edge_inside(sg * e0, sg * c0) and edge_inside(sg * e1, sg * c1) and edge_inside(sg * e2, sg * c2)):
+        return wp.vec4d(nan, nan, nan, nan)
+    b0 = e0 / s
+    b1 = e1 / s
+    b2 = e2 / s
+    return wp.vec4d((b0 * x0[3] + b1 * x1[3]) + b2 * x2[3], b0, b1, b2)
+
+
+@wp.func
+def faces_forward(cam: RasterCam, X0: wp.vec3d, X1: wp.vec3d, X2: wp.vec3d) -> bool:
+    """The outward normal (X1 - X0) x (X2 - X0) faces the camera (viewing direction . n < 0)."""
+    n = cross3(X1 - X0, X2 - X0)
+    if cam.central != 0:
+        return dot3(X0 - cam.anchor, n) < ZERO
+    return dot3(cam.anchor, n) < ZERO
+
+
+@wp.kernel(enable_backward=False)
+def raster_setup(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
+                 cams: wp.array(dtype=RasterCam), width: int, height: int, near: wp.float64,
+                 far: wp.float64, cull: int, bbox: wp.array(dtype=wp.vec4i),
+                 tiles: wp.array(dtype=wp.int64)):
+    """Per (camera, face): the pixel box to test and its number of TILE x TILE tiles."""
+    ci, f = wp.tid()
+    nf = F.shape[0]
+    idx = ci * nf + f
+    tiles[idx] = wp.int64(0)
+    cam = cams[ci]
+    X0 = vertex(V, F[f, 0])
+    X1 = vertex(V, F[f, 1])
+    X2 = vertex(V, F[f, 2])
+    if not (finite(X0[0] + X0[1] + X0[2]) and finite(X1[0] + X1[1] + X1[2]) and finite(X2[0] + X2[1] + X2[2])):
+        return
+    if cull != 0 and not faces_forward(cam, X0, X1, X2):
+        return
+    x0 = hom(cam.H, X0)
+    x1 = hom(cam.H, X1)
+    x2 = hom(cam.H, X2)
+    zmin = wp.min(wp.min(x0[3], x1[3]), x2[3])
+    zmax = wp.max(wp.max(x0[3], x1[3]), x2[3])
+    if zmax < near or zmin > far or zmax <= cam.lo or zmin >= cam.hi:
+        return  # depth is affine over the face: no point of it can be drawn
+    c0 = int(0)
+    r0 = int(0)
+    c1 = width - 1
+    r1 = height - 1
+    w_pos = x0[2] > ZERO and x1[2] > ZERO and x2[2] > ZERO
+    w_neg = x0[2] < ZERO and x1[2] < ZERO and x2[2] < ZERO
+    if w_pos or w_neg:
+        u0 = x0[0] / x0[2]
+        u1 = x1[0] / x1[2]
+        u2 = x2[0] / x2[2]
+        v0 = x0[1] / x0[2]
+        v1 = x1[1] / x1[2]
+        v2 = x2[1] / x2[2]
+        umin = wp.min(wp.min(u0, u1), u2)
+        umax = wp.max(wp.max(u0, u1), u2)
+        vmin = wp.min(wp.min(v0, v1), v2)
+        vmax = wp.max(wp.max(v0, v1), v2)
+        tol = wp.float64(1e-7) * (ONE + wp.max(wp.abs(umin) + wp.abs(umax), wp.abs(vmin) + wp.abs(vmax)))
+        # pixel centres col + 0.5 in [umin, umax], widened by a rounding margin, clamped first
+        fc0 = wp.max(wp.ceil(wp.max(umin - tol - wp.float64(0.5), wp.float64(-1.0))), ZERO)
+        fc1 = wp.min(wp.floor(wp.min(umax + tol - wp.float64(0.5), wp.float64(width))), wp.float64(width - 1))
+        fr0 = wp.max(wp.ceil(wp.max(vmin - tol - wp.float64(0.5), wp.float64(-1.0))), ZERO)
+        fr1 = wp.min(wp.floor(wp.min(vmax + tol - wp.float64(0.5), wp.float64(height))), wp.float64(height - 1))
+        if not (fc0 <= fc1 and fr0 <= fr1):
+            return
+        c0 = int(fc0)
+        c1 = int(fc1)
+        r0 = int(fr0)
+        r1 = int(fr1)
+    # otherwise the face crosses the principal plane (or the line at infinity): whole image
+    bbox[idx] = wp.vec4i(c0, c1, r0, r1)
+    tiles[idx] = wp.int64((c1 - c0 + TILE) / TILE) * wp.int64((r1 - r0 + TILE) / TILE)
+
+
+@wp.kernel(enable_backward=False)
+def raster(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
+           cams: wp.array(dtype=RasterCam), width: int, height: int, near: wp.float64,
+           far: wp.float64, offsets: wp.array(dtype=wp.int64), bbox: wp.array(dtype=wp.vec4i),
+           unit0: wp.int64, keys: wp.array(dtype=wp.int64)):
+    """One tile of one face: atomic_min of (depth32, face) into every pixel it covers."""
+    unit = unit0 + wp.int64(wp.tid())
+    lo = int(0)
+    hi = offsets.shape[0] - 1
+    while lo < hi:  # the last (camera, face) whose first tile is <= unit
+        mid = (lo + hi + 1) / 2
+        if offsets[mid] <= unit:
+            lo = mid
+        else:
+            hi = mid - 1
+    nf = F.shape[0]
+    ci = lo / nf
+    f = lo - ci * nf
+    cam = cams[ci]
+    b = bbox[lo]
+    t = int(unit - offsets[lo])
+    ntx = (b[1] - b[0] + TILE) / TILE
+    ty = t / ntx
+    tx = t - ty * ntx
+    cs = b[0] + tx * TILE
+    rs = b[2] + ty * TILE
+    ce = wp.min(cs + TILE - 1, b[1])
+    re = wp.min(rs + TILE - 1, b[3])
+    x0 = hom(cam.H, vertex(V, F[f, 0]))
+    x1 = hom(cam.H, vertex(V, F[f, 1]))
+    x2 = hom(cam.H, vertex(V, F[f, 2]))
+    base = ci * height * width
+    for row in range(rs, re + 1):
+        for col in range(cs, ce + 1):
+            r = raster_eval(x0, x1, x2, wp.float64(col) + wp.float64(0.5), wp.float64(row) + wp.float64(0.5))
+            d = r[0]
+            if d > cam.lo and d < cam.hi and d >= near and d <= far:
+                d32 = wp.float32(d)
+                if finite(wp.float64(d32)):
+                    if d32 == wp.float32(0.0):
+                        d32 = wp.float32(0.0)
+                    key = depth_key(d32, f)
+                    pix = base + row * width + col
+                    if key < keys[pix]:
+                        wp.atomic_min(keys, pix, key)
+
+
+@wp.kernel(enable_backward=False)
+def raster_resolve(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
+                   cams: wp.array(dtype=RasterCam), width: int, height: int,
+                   keys: wp.array(dtype=wp.int64), depth: wp.array(dtype=wp.float32),
+                   face: wp.array(dtype=wp.int64), bary: wp.array2d(dtype=wp.float32)):
+    """Decode each pixel's key; recompute the owner's barycentrics with the raster formula."""
+    i = wp.tid()
+    key = keys[i]
+    if key == EMPTY:
+        depth[i] = wp.float32(wp.inf)
+        face[i] = wp.int64(-1)
+        for j in range(3):
+            bary[i, j] = wp.float32(0.0)
+        return
+    f = int(key_index(key))
+    hw = height * width
+    ci = i / hw
+    pix = i - ci * hw
+    row = pix / width
+    col = pix - row * width
+    cam = cams[ci]
+    r = raster_eval(hom(cam.H, vertex(V, F[f, 0])), hom(cam.H, vertex(V, F[f, 1])),
+                    hom(cam.H, vertex(V, F[f, 2])), wp.float64(col) + wp.float64(0.5),
+                    wp.float64(row) + wp.float64(0.5))
+    depth[i] = key_depth(key)
+    face[i] = wp.int64(f)
+    bary[i, 0] = wp.float32(r[1])
+    bary[i, 1] = wp.float32(r[2])
+    bary[i, 2] = wp.float32(r[3])
+
+
+@wp.kernel(enable_backward=False)
+def raster_coverage(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
+                    cam: RasterCam, width: int, height: int, count: wp.array2d(dtype=wp.int32)):
+    """Per pixel centre, how many faces the raster test puts it in, front faces (outward normal
+    towards the camera) in column 0 and back faces in column 1, depth clipping ignored. Along a
+    ray through a closed mesh the two are equal, and for a convex one both are 1 inside the
+    silhouette: cracks or double ownership break that (brute force over faces: a test kernel)."""
+    i = wp.tid()
+    row = i / width
+    col = i - row * width
+    u = wp.float64(col) + wp.float64(0.5)
+    v = wp.float64(row) + wp.float64(0.5)
+    front = int(0)
+    back = int(0)
+    for f in range(F.shape[0]):
+        X0 = vertex(V, F[f, 0])
+        X1 = vertex(V, F[f, 1])
+        X2 = vertex(V, F[f, 2])
+        r = raster_eval(hom(cam.H, X0), hom(cam.H, X1), hom(cam.H, X2), u, v)
+        if r[0] > cam.lo and r[0] < cam.hi:
+            if faces_forward(cam, X0, X1, X2):
+                front += 1
+            else:
+                back += 1
+    count[i, 0] = front
+    count[i, 1] = back
+
+
+# --- ray and curve casters ------------------------------------------------------------------
+
+@wp.func
+def ray_from_stage(p: RayStage, u: wp.float64, v: wp.float64) -> wp.mat33d:
+    """Rows: origin and direction of the ray of pixel (u, v) (third row unused)."""
+    q = wp.vec3d(u, v, ONE)
+    o = p.Ao * q
+    d = p.Ad * q
+    return wp.mat33d(o[0], o[1], o[2], d[0], d[1], d[2], ZERO, ZERO, ZERO)
+
+
+@wp.func
+def ray_at_infinity(p: InfRays, u: wp.float64, v: wp.float64) -> wp.mat33d:
+    """Ray of a camera at infinity: Q^-1 (lam u, lam v, lam, s), lam fixed by the last row."""
+    q = p.Qinv
+    lam = ONE / ((q[3, 0] * u + q[3, 1] * v) + q[3, 2])
+    dlam = -q[3, 3] * lam
+    o0 = (q[0, 0] * (lam * u) + q[0, 1] * (lam * v)) + q[0, 2] * lam
+    o1 = (q[1, 0] * (lam * u) + q[1, 1] * (lam * v)) + q[1, 2] * lam
+    o2 = (q[2, 0] * (lam * u) + q[2, 1] * (lam * v)) + q[2, 2] * lam
+    d0 = ((q[0, 0] * (dlam * u) + q[0, 1] * (dlam * v)) + q[0, 2] * dlam) + q[0, 3]
+    d1 = ((q[1, 0] * (dlam * u) + q[1, 1] * (dlam * v)) + q[1, 2] * dlam) + q[1, 3]
+    d2 = ((q[2, 0] * (dlam * u) + q[2, 1] * (dlam * v)) + q[2, 2] * dlam) + q[2, 3]
+    return wp.mat33d(o0, o1, o2, d0, d1, d2, ZERO, ZERO, ZERO)
+
+
+@wp.func
+def hit_triangle(O: wp.vec3d, D: wp.vec3d, X0: wp.vec3d, X1: wp.vec3d, X2: wp.vec3d,
+                 cull: int) -> wp.vec4d:
+    """Moeller-Trumbore as in the reference: (depth, b0, b1, b2), depth NaN if no hit."""
+    nan = wp.float64(wp.nan)
+    miss = wp.vec4d(nan, nan, nan, nan)
+    e1 = X1 - X0
+    e2 = X2 - X0
+    pvec = cross3(D, e2)
+    det = dot3(e1, pvec)
+    inv = ONE / det
+    tvec = O - X0
+    b1 = dot3(tvec, pvec) * inv
+    qvec = cross3(tvec, e1)
+    b2 = dot3(D, qvec) * inv
+    s = dot3(e2, qvec) * inv
+    if det == ZERO or not finite(s):
+        return miss
+    if cull != 0:
+        if not (dot3(D, cross3(e1, e2)) < ZERO):
+            return miss
+    b0 = (ONE - b1) - b2
+    if not (b0 >= ZERO and b1 >= ZERO and b2 >= ZERO):
+        return miss
+    return wp.vec4d(s, b0, b1, b2)
+
+
+@wp.func
+def hit_segment(O: wp.vec3d, D: wp.vec3d, X0: wp.vec3d, X1: wp.vec3d, cull: int) -> wp.vec4d:
+    """2D ray / segment as in the reference: (depth, 1 - beta, beta, 0), depth NaN if no hit."""
+    nan = wp.float64(wp.nan)
+    miss = wp.vec4d(nan, nan, nan, nan)
+    ex = X1[0] - X0[0]
+    ey = X1[1] - X0[1]
+    det = ex * D[1] - ey * D[0]
+    rx = X0[0] - O[0]
+    ry = X0[1] - O[1]
+    s = (ex * ry - ey * rx) / det
+    beta = (D[0] * ry - D[1] * rx) / det
+    if det == ZERO or not finite(s):
+        return miss
+    if cull != 0:
+        if not (D[0] * ey - D[1] * ex < ZERO):
+            return miss
+    a = ONE - beta
+    if not (a >= ZERO and beta >= ZERO):
+        return miss
+    return wp.vec4d(s, a, beta, ZERO)
+
+
+@wp.func
+def write_hit(i: int, best: wp.int64, bb: wp.vec3d, depth: wp.array(dtype=wp.float32),
+              face: wp.array(dtype=wp.int64), bary: wp.array2d(dtype=wp.float32)):
+    if best == EMPTY:
+        depth[i] = wp.float32(wp.inf)
+        face[i] = wp.int64(-1)
+        for j in range(bary.shape[1]):
+            bary[i, j] = wp.float32(0.0)
+        return
+    depth[i] = key_depth(best)
+    face[i] = key_index(best)
+    for j in range(bary.shape[1]):
+        bary[i, j] = wp.float32(bb[j])
+
+
+@wp.func
+def accept(s: wp.float64, lo: wp.float64, hi: wp.float64, near: wp.float64, far: wp.float64) -> bool:
+    return s > lo and s < hi and s >= near and s <= far
+
+
+@wp.func
+def hit_key(s: wp.float64, f: int) -> wp.int64:
+    d32 = wp.float32(s)
+    if not finite(wp.float64(d32)):
+        return EMPTY
+    if d32 == wp.float32(0.0):
+        d32 = wp.float32(0.0)
+    return depth_key(d32, f)
+
+
+def _make_raycast(ray, Params):
+    @wp.kernel(enable_backward=False)
+    def raycast(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
+                items: wp.array(dtype=wp.int32), bvh: wp.uint64, cams: wp.array(dtype=Params),
+                span: wp.array2d(dtype=wp.float64), width: int, height: int, near: wp.float64,
+                far: wp.float64, lo: wp.float64, hi: wp.float64, cull: int,
+                depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
+                bary: wp.array2d(dtype=wp.float32)):
+        """One ray per pixel centre; the nearest (depth32, face) among exact float64 hits."""
+        i = wp.tid()
+        hw = height * width
+        ci = i / hw
+        pix = i - ci * hw
+        row = pix / width
+        col = pix - row * width
+        rd = ray(cams[ci], wp.float64(col) + wp.float64(0.5), wp.float64(row) + wp.float64(0.5))
+        O = wp.vec3d(rd[0, 0], rd[0, 1], rd[0, 2])
+        D = wp.vec3d(rd[1, 0], rd[1, 1], rd[1, 2])
+        best = EMPTY
+        bb = wp.vec3d(ZERO, ZERO, ZERO)
+        s0 = span[ci, 0]  # depths where the mesh can be, within the clip range
+        s1 = span[ci, 1]
+        if finite(O[0] + O[1] + O[2] + D[0] + D[1] + D[2]) and s0 <= s1:
+            start = O + s0 * D
+            margin = wp.float64(1e-5) * (ONE + wp.abs(s0) + wp.abs(s1))
+            maxd = wp.float32((s1 - s0) + margin)
+            query = wp.bvh_query_ray(bvh, wp.vec3f(wp.float32(start[0]), wp.float32(start[1]), wp.float32(start[2])),
+                                     wp.vec3f(wp.float32(D[0]), wp.float32(D[1]), wp.float32(D[2])))
+            item = int(0)
+            while wp.bvh_query_next(query, item, maxd):
+                f = items[item]
+                if V.shape[1] == 2:
+                    h = hit_segment(O, D, vertex(V, F[f, 0]), vertex(V, F[f, 1]), cull)
+                else:
+                    h = hit_triangle(O, D, vertex(V, F[f, 0]), vertex(V, F[f, 1]), vertex(V, F[f, 2]), cull)
+                if accept(h[0], lo, hi, near, far):
+                    key = hit_key(h[0], f)
+                    if key < best:
+                        best = key
+                        bb = wp.vec3d(h[1], h[2], h[3])
+                        maxd = wp.float32((h[0] - s0) + margin)
+        write_hit(i, best, bb, depth, face, bary)
+
+    return raycast
+
+
+RAYCAST = {
+    "stage": _make_raycast(ray_from_stage, RayStage),
+    "projective_at_infinity": _make_raycast(ray_at_infinity, InfRays),
+}
+
+
+@wp.func
+def hit_curve(aa: wp.float64, bb: wp.float64, zb: wp.float64, X0: wp.vec3d, X1: wp.vec3d,
+              X2: wp.vec3d, cull: int, root: int) -> wp.vec4d:
+    """Para-perspective: root 0 or 1 of the curve / face-plane quadratic, as in the reference."""
+    nan = wp.float64(wp.nan)
+    miss = wp.vec4d(nan, nan, nan, nan)
+    e1 = X1 - X0
+    e2 = X2 - X0
+    n = cross3(e1, e2)
+    cpl = dot3(n, X0)
+    zz = zb * zb
+    alpha = (-n[2]) * zz
+    beta = (wp.float64(2.0) * zb) * n[2] - cpl
+    gamma = n[0] * aa + n[1] * bb
+    d00 = dot3(e1, e1)
+    d01 = dot3(e1, e2)
+    d11 = dot3(e2, e2)
+    den = d00 * d11 - d01 * d01
+    disc = beta * beta - (wp.float64(4.0) * alpha) * gamma
+    sq = wp.sqrt(disc)
+    if not (beta >= ZERO):
+        sq = -sq
+    q = wp.float64(-0.5) * (beta + sq)
+    g = nan
+    if alpha == ZERO:
+        if root == 0:
+            g = -gamma / beta
+    elif root == 0:
+        g = q / alpha
+    else:
+        g = gamma / q
+    if not (disc >= ZERO and g > ZERO and g < wp.float64(2.0) / zb):
+        return miss
+    X = wp.vec3d(aa / g, bb / g, wp.float64(2.0) * zb - zz * g)
+    r = X - X0
+    d20 = dot3(r, e1)
+    d21 = dot3(r, e2)
+    b1 = (d11 * d20 - d01 * d21) / den
+    b2 = (d00 * d21 - d01 * d20) / den
+    s = X[2]
+    if not finite(s) or den == ZERO:
+        return miss
+    if cull != 0:
+        gg = (g * g) * zz
+        if not (dot3(wp.vec3d(aa / gg, bb / gg, ONE), n) < ZERO):
+            return miss
+    b0 = (ONE - b1) - b2
+    if not (b0 >= ZERO and b1 >= ZERO and b2 >= ZERO):
+        return miss
+    return wp.vec4d(s, b0, b1, b2)
+
+
+@wp.kernel(enable_backward=False)
+def curvecast(Vc: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
+              items: wp.array(dtype=wp.int32), bvh: wp.uint64, cam: kpara.Params,
+              span: wp.array2d(dtype=wp.float64), pieces: int, width: int, height: int,
+              near: wp.float64, far: wp.float64, cull: int, depth: wp.array(dtype=wp.float32),
+              face: wp.array(dtype=wp.int64), bary: wp.array2d(dtype=wp.float32)):
+    """Para-perspective: walk the pixel's preimage curve in depth pieces, near to far; each
+    piece's box (the curve is monotone in camera coordinates) gathers candidate faces from the
+    camera-frame BVH, tested exactly; stop once a hit lies before the piece's end."""
+    i = wp.tid()
+    row = i / width
+    col = i - row * width
+    u = wp.float64(col) + wp.float64(0.5)
+    v = wp.float64(row) + wp.float64(0.5)
+    b_ = (v - cam.cy) / cam.fy
+    a_ = ((u - cam.cx) - cam.skew * b_) / cam.fx
+    zb = cam.zbar
+    zz = zb * zb
+    best = EMPTY
+    best_s = wp.float64(wp.inf)
+    bst = wp.vec3d(ZERO, ZERO, ZERO)
+    z0 = span[0, 0]
+    z1 = span[0, 1]
+    if z0 <= z1:
+        step = (z1 - z0) / wp.float64(pieces)
+        for k in range(pieces):
+            za = z0 + wp.float64(k) * step
+            zc = z0 + wp.float64(k + 1) * step
+            if k == pieces - 1:
+                zc = z1
+            ga = (wp.float64(2.0) * zb - za) / zz
+            gc = (wp.float64(2.0) * zb - zc) / zz
+            pa = wp.vec3d(a_ / ga, b_ / ga, za)
+            pc = wp.vec3d(a_ / gc, b_ / gc, zc)
+            lo3 = wp.min(pa, pc)
+            hi3 = wp.max(pa, pc)
+            pad = wp.float64(1e-6) * (ONE + wp.max(wp.max(wp.abs(hi3[0]), wp.abs(hi3[1])), wp.abs(hi3[2]))
+                                      + wp.max(wp.max(wp.abs(lo3[0]), wp.abs(lo3[1])), wp.abs(lo3[2])))
+            query = wp.bvh_query_aabb(
+                bvh, wp.vec3f(wp.float32(lo3[0] - pad), wp.float32(lo3[1] - pad), wp.float32(lo3[2] - pad)),
+                wp.vec3f(wp.float32(hi3[0] + pad), wp.float32(hi3[1] + pad), wp.float32(hi3[2] + pad)))
+            item = int(0)
+            while wp.bvh_query_next(query, item):
+                f = items[item]
+                X0 = vertex(Vc, F[f, 0])
+                X1 = vertex(Vc, F[f, 1])
+                X2 = vertex(Vc, F[f, 2])
+                for root in range(2):
+                    h = hit_curve(a_, b_, zb, X0, X1, X2, cull, root)
+                    if accept(h[0], ZERO, wp.float64(2.0) * zb, near, far):
+                        key = hit_key(h[0], f)
+                        if key < best:
+                            best = key
+                            best_s = h[0]
+                            bst = wp.vec3d(h[1], h[2], h[3])
+            if best_s <= zc:
+                break
+    write_hit(i, best, bst, depth, face, bary)

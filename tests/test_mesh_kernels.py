@@ -1,0 +1,292 @@
+"""The Warp mesh kernels (rasterizer and ray casters) against the numpy reference on random meshes,
+trimesh primitives and every camera model; watertightness; batches; bad input."""
+
+import numpy as np
+import pytest
+import trimesh
+import warp as wp
+from hypothesis import given
+from hypothesis import strategies as st
+
+import camkernels as ck
+from camkernels import reference
+from camkernels.kernels import mesh as km
+from camkernels.mesh import RASTER_KINDS, raster_params
+
+from _impls import DEVICES
+from _strategies import MODELS, cameras, rotations, scale_for
+
+pytestmark = pytest.mark.skipif(not DEVICES, reason="no Warp device can compile kernels here")
+
+
+def methods_for(cam):
+    return ["raster", "raycast"] if cam.kind in RASTER_KINDS else ["raycast"]
+
+
+def assert_mesh_matches(V, F, cam, W, H, device, method, **kw):
+    got = ck.render_mesh(V, F, cam, W, H, device=device, method=method, **kw)
+    want = reference.render_mesh(V, F, cam, W, H, **kw)
+    amb = reference.ambiguous_mesh(V, F, cam, W, H, **kw)
+    assert got.face.shape == want.face.shape and got.bary.shape == want.bary.shape
+    assert got.face.dtype == np.int64 and got.depth.dtype == np.float32 and got.bary.dtype == np.float32
+    ok = ~amb
+    np.testing.assert_array_equal(got.face[ok], want.face[ok])
+    hit = ok & (want.face >= 0)
+    # depth equal up to float32 rounding (the rasterizer's formula differs from the reference's
+    # in the last float64 bit), barycentrics to 1e-5
+    d_got, d_want = got.depth[hit], want.depth[hit]
+    assert np.all(np.abs(d_got.view(np.int32).astype(np.int64) - d_want.view(np.int32)) <= 1)
+    np.testing.assert_allclose(got.bary[hit], want.bary[hit], atol=1e-5)
+    assert (got.bary[got.face < 0] == 0).all() and np.isposinf(got.depth[got.face < 0]).all()
+    if method == "raycast":  # the caster mirrors the reference's formulas: bit for bit
+        np.testing.assert_array_equal(d_got, d_want)
+        np.testing.assert_array_equal(got.bary[hit], want.bary[hit])
+    return got, want, amb
+
+
+def random_mesh(rng, n, dim, scale):
+    """n faces: a mix of random triangles and a connected strip (shared edges)."""
+    k = n // 2
+    V1 = rng.uniform(-1, 1, (dim * k, dim)) * scale
+    F1 = np.arange(dim * k).reshape(k, dim)
+    m = n - k
+    P = rng.uniform(-1, 1, (m + dim, dim)) * scale
+    F2 = np.array([[i + j for j in range(dim)] for i in range(m)]).reshape(-1, dim) + len(V1)
+    return np.vstack([V1, P]), np.vstack([F1, F2]).astype(np.int64)
+
+
+@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("model", MODELS)
+@given(data=st.data())
+def test_matches_reference_random_meshes(model, device, data):
+    W, H = data.draw(st.integers(1, 20)), data.draw(st.integers(1, 20))
+    cam = data.draw(cameras(model, W, H))
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**31 - 1)))
+    n = data.draw(st.integers(0, 30))
+    V, F = random_mesh(rng, n, cam.world_dim, scale_for(cam))
+    if n and data.draw(st.booleans()):
+        V[rng.integers(len(V))] = np.nan  # a non-finite vertex: its faces are skipped
+    near = data.draw(st.none() | st.floats(-3, 6))
+    far = data.draw(st.none() | st.floats(0, 20))
+    if near is not None and far is not None and near > far:
+        near, far = far, near
+    cull = data.draw(st.booleans())
+    h = None if cam.world_dim == 2 else H
+    for method in methods_for(cam):
+        assert_mesh_matches(V, F, cam, W, h, device, method, near=near, far=far, cull_backfaces=cull)
+
+
+PRIMITIVES = {
+    "icosphere": lambda: trimesh.creation.icosphere(subdivisions=2, radius=0.8),
+    "box": lambda: trimesh.creation.box(extents=(1.2, 0.9, 1.4)),
+    "torus": lambda: trimesh.creation.torus(major_radius=0.6, minor_radius=0.25,
+                                            major_sections=24, minor_sections=12),
+}
+
+
+@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("prim", list(PRIMITIVES))
+@pytest.mark.parametrize("model", [m for m in MODELS if m != "LineCamera"])
+def test_primitives_every_model(model, prim, device):
+    mesh = PRIMITIVES[prim]()
+    cam = ck.scenes.default_cameras(40, 30)[model]
+    V = np.asarray(mesh.vertices) * (12.0 if model == "Orthographic" else 1.0)
+    F = np.asarray(mesh.faces)
+    for method in methods_for(cam):
+        for cull in (False, True):
+            got, want, amb = assert_mesh_matches(V, F, cam, 40, 30, device, method, cull_backfaces=cull)
+            assert (want.face >= 0).sum() > 50
+            assert amb.mean() < 0.05
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_closed_mesh_seen_from_inside(device):
+    sphere = trimesh.creation.icosphere(subdivisions=3, radius=3.0)
+    R, t = ck.geometry.look_at([0.2, -0.1, 0.3], [1.0, 0.5, 2.0])
+    cam = ck.Pinhole.from_intrinsics(f=20, cx=16, cy=12, R=R, t=t)
+    for method in ("raster", "raycast"):
+        got, want, amb = assert_mesh_matches(sphere, None, cam, 32, 24, device, method)
+        assert (want.face >= 0).all()  # every ray leaves through the sphere
+    # from inside every face is a back face
+    got = ck.render_mesh(sphere, None, cam, 32, 24, device=device, cull_backfaces=True)
+    assert (got.face == -1).all()
+
+
+def coverage(V, F, cam, W, H, device):
+    """(front, back) raster coverage counts per pixel, (H, W, 2)."""
+    count = wp.zeros((W * H, 2), dtype=wp.int32, device=device)
+    wp.launch(km.raster_coverage, dim=W * H,
+              inputs=[wp.array(V, dtype=wp.float64, device=device),
+                      wp.array(np.asarray(F, dtype=np.int32), dtype=wp.int32, device=device),
+                      raster_params(cam), W, H, count], device=device)
+    return count.numpy().reshape(H, W, 2)
+
+
+@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("prim", list(PRIMITIVES))
+def test_rasterizer_is_watertight(prim, device):
+    """Through a closed mesh every pixel's ray enters as often as it leaves: the rasterizer's own
+    inside test counts as many front as back faces at every pixel centre, shared edges and vertices
+    included, and once each inside a convex mesh's silhouette. A crack or a pixel owned twice
+    breaks the balance."""
+    mesh = PRIMITIVES[prim]()
+    V, F = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    for eye, f in (([0.0, 0.0, -4.0], 16.0), ([0.7, -0.4, -3.0], 13.0), ([0.0, -4.0, 0.0], 20.0)):
+        R, t = ck.geometry.look_at(eye, [0, 0, 0], up=(0, 0, 1) if eye[1] else (0, 1, 0))
+        for cam, Vs in ((ck.Pinhole.from_intrinsics(f=f, cx=12.0, cy=9.0, R=R, t=t), V),
+                        (ck.Orthographic(R, [0, 0, 0], principal_point=(12.0, 9.0)), 8.0 * V)):
+            c = coverage(Vs, F, cam, 24, 18, device)
+            np.testing.assert_array_equal(c[..., 0], c[..., 1])
+            if prim != "torus":
+                assert set(np.unique(c)) <= {0, 1}
+            ref = reference.render_mesh(Vs, F, cam, 24, 18)
+            amb = reference.ambiguous_mesh(Vs, F, cam, 24, 18)
+            np.testing.assert_array_equal((c[..., 0] > 0)[~amb], (ref.face >= 0)[~amb])
+            assert (c[..., 0] > 0).sum() > 10
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_pixel_centres_on_shared_edges_and_vertices_have_one_owner(device):
+    """A grid of unit squares split in two triangles, placed so that every pixel centre is a grid
+    vertex (shared by up to six faces): the tie rule gives each exactly one face."""
+    n = 6
+    xs = np.arange(n + 1, dtype=np.float64)
+    X, Y = np.meshgrid(xs, xs)
+    V = np.column_stack([X.ravel(), Y.ravel(), np.ones(X.size)])
+    F = []
+    for r in range(n):
+        for c in range(n):
+            a, b, d, e = r * (n + 1) + c, r * (n + 1) + c + 1, (r + 1) * (n + 1) + c, (r + 1) * (n + 1) + c + 1
+            F += [[a, b, e], [a, e, d]]
+    F = np.array(F)
+    cam = ck.Orthographic(principal_point=(0.5, 0.5))  # the centre of pixel (c, r) is (c, r)
+    # every face is seen from behind (normal +z, viewing along +z): each centre in exactly one
+    c = coverage(V, F, cam, n, n, device)
+    np.testing.assert_array_equal(c[..., 0], 0)
+    np.testing.assert_array_equal(c[..., 1], 1)
+    got = ck.render_mesh(V, F, cam, n, n, device=device, method="raster")
+    assert (got.face >= 0).all()
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_big_triangles_crossing_the_principal_plane(device):
+    # a huge ground plane under and behind the camera, and a wall through the camera's plane
+    R, t = ck.geometry.look_at([0, -1.0, 0], [0, -0.8, 5.0])
+    cam = ck.Pinhole.from_intrinsics(f=30, cx=20, cy=15, R=R, t=t)
+    V = np.array([[-1e3, 0.0, -1e3], [1e3, 0.0, -1e3], [0.0, 0.0, 1e3],
+                  [-0.5, -3.0, -1.0], [1.5, -3.0, -1.0], [0.5, 3.0, 4.0]])
+    F = np.array([[0, 1, 2], [3, 4, 5]])
+    for method in ("raster", "raycast"):
+        got, want, amb = assert_mesh_matches(V, F, cam, 40, 30, device, method)
+        assert (want.face == 0).sum() > 100 and (want.face == 1).sum() > 20
+        got, want, amb = assert_mesh_matches(V, F, cam, 40, 30, device, method, near=2.0, far=50.0)
+
+
+@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("model", ["Pinhole", "AffineCamera", "LinearPushbroom", "ParaPerspective",
+                                   "ProjectiveCamera(at infinity)"])
+def test_batches_and_device_mesh_reuse(model, device):
+    V, F = ck.scenes.default_mesh()
+    cams = [ck.scenes.default_cameras(32, 24)[model], ck.scenes.default_cameras(40, 30)[model]]
+    dm = ck.prepare_mesh(V, F, device=device)
+    for method in methods_for(cams[0]):
+        batch = ck.render_mesh(dm, None, cams, 32, 24, device=device, method=method)
+        assert batch.face.shape == (2, 24, 32) and batch.bary.shape == (2, 24, 32, 3)
+        for i, c in enumerate(cams):
+            one = ck.render_mesh(V, F, c, 32, 24, device=device, method=method)
+            np.testing.assert_array_equal(batch.face[i], one.face)
+            np.testing.assert_array_equal(batch.depth[i], one.depth)
+            np.testing.assert_array_equal(batch.bary[i], one.bary)
+    if cams[0].kind != "paraperspective" and "raycast" in methods_for(cams[0]):
+        assert dm.bvh_build_ms is not None and dm.bvh_build_ms >= 0
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_line_camera_segments(device):
+    V, F = ck.scenes.default_polygon_2d(40)
+    cam = ck.scenes.default_cameras(64, 48)["LineCamera"]
+    got, want, amb = assert_mesh_matches(V, F, cam, 64, None, device, "raycast")
+    assert got.face.shape == (64,) and got.bary.shape == (64, 2) and (want.face >= 0).sum() > 10
+    with pytest.raises(ValueError, match="raster"):
+        ck.render_mesh(V, F, cam, 64, None, device=device, method="raster")
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_repeated_runs_and_devices_agree(device):
+    V, F = ck.scenes.default_mesh()
+    V = np.vstack([V, V])            # every face duplicated: exact depth ties everywhere
+    F = np.vstack([F, F + len(V) // 2])
+    cam = ck.scenes.default_cameras(64, 48)["Pinhole"]
+    for method in ("raster", "raycast"):
+        runs = [ck.render_mesh(V, F, cam, 64, 48, device=device, method=method) for _ in range(3)]
+        for r in runs[1:]:
+            np.testing.assert_array_equal(r.face, runs[0].face)
+            np.testing.assert_array_equal(r.depth.view(np.uint32), runs[0].depth.view(np.uint32))
+            np.testing.assert_array_equal(r.bary.view(np.uint32), runs[0].bary.view(np.uint32))
+        assert (runs[0].face[runs[0].face >= 0] < len(F) // 2).all()  # ties: the lower face
+        for other in DEVICES:
+            o = ck.render_mesh(V, F, cam, 64, 48, device=other, method=method)
+            np.testing.assert_array_equal(o.face, runs[0].face)
+            np.testing.assert_array_equal(o.depth.view(np.uint32), runs[0].depth.view(np.uint32))
+            np.testing.assert_array_equal(o.bary.view(np.uint32), runs[0].bary.view(np.uint32))
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_outputs_as_warp_arrays(device):
+    V, F = ck.scenes.default_mesh()
+    cam = ck.scenes.default_cameras(32, 24)["Pinhole"]
+    out = ck.render_mesh(V, F, cam, 32, 24, device=device, as_numpy=False)
+    assert isinstance(out.face, wp.array) and out.face.shape == (24, 32) and out.bary.shape == (24, 32, 3)
+    np.testing.assert_array_equal(out.face.numpy(), ck.render_mesh(V, F, cam, 32, 24, device=device).face)
+
+
+@pytest.mark.parametrize("bad, exc, match", [
+    (dict(method="splat"), ValueError, "method must be"),
+    (dict(method="raster", camera=ck.scenes.default_cameras(8, 8)["LinearPushbroom"]), ValueError,
+     "exact only"),
+    (dict(faces=np.array([[0, 1, 99]])), ValueError, "faces must index vertices"),
+    (dict(faces=np.array([[0, -1, 2]])), ValueError, "faces must index vertices"),
+    (dict(faces=np.array([[0.0, 1.0, 2.0]])), TypeError, "integer dtype"),
+    (dict(cull_backfaces=1), TypeError, "cull_backfaces must be a bool"),
+    (dict(device="gpu:9"), ValueError, "device must be a Warp device"),
+])
+def test_api_bad_arguments(bad, exc, match):
+    args = dict(vertices=np.eye(3), faces=np.array([[0, 1, 2]]), camera=ck.Pinhole.from_intrinsics(f=1),
+                width=4, height=4)
+    args.update(bad)
+    with pytest.raises(exc, match=match):
+        ck.render_mesh(args.pop("vertices"), args.pop("faces"), args.pop("camera"), args.pop("width"),
+                       args.pop("height"), **args)
+
+
+def test_device_mesh_rules():
+    dm = ck.prepare_mesh(np.eye(3), np.array([[0, 1, 2]]))
+    with pytest.raises(TypeError, match="faces must be None"):
+        ck.render_mesh(dm, np.array([[0, 1, 2]]), ck.Pinhole.from_intrinsics(f=1), 4, 4)
+    with pytest.raises(ValueError, match="2D mesh"):
+        ck.render_mesh(dm, None, ck.LineCamera.from_params(1.0), 4, None)
+    with pytest.raises(ValueError, match="bvh must be"):
+        ck.prepare_mesh(np.eye(3), np.array([[0, 1, 2]]), bvh="octree")
+
+
+@pytest.mark.parametrize("device", DEVICES)
+@given(R=rotations(), seed=st.integers(0, 2**31 - 1))
+def test_raster_and_raycast_agree_on_dense_meshes(device, R, seed):
+    """The two paths against each other on a dense random height field (many shared edges)."""
+    rng = np.random.default_rng(seed)
+    n = 12
+    xs = np.linspace(-1, 1, n)
+    X, Y = np.meshgrid(xs, xs)
+    Z = rng.uniform(-0.2, 0.2, X.shape)
+    V = np.column_stack([X.ravel(), Y.ravel(), Z.ravel()])
+    F = []
+    for r in range(n - 1):
+        for c in range(n - 1):
+            a, b, d, e = r * n + c, r * n + c + 1, (r + 1) * n + c, (r + 1) * n + c + 1
+            F += [[a, b, e], [a, e, d]]
+    F = np.array(F)
+    cam = ck.Pinhole.from_intrinsics(f=30, cx=16, cy=12, R=R, t=[0.05, -0.03, 4.0])
+    a = ck.render_mesh(V, F, cam, 32, 24, device=device, method="raster")
+    b = ck.render_mesh(V, F, cam, 32, 24, device=device, method="raycast")
+    amb = reference.ambiguous_mesh(V, F, cam, 32, 24)
+    np.testing.assert_array_equal(a.face[~amb], b.face[~amb])
