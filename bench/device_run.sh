@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
-# Everything camkernels needs from a GPU visit, in one command (see ../shared/tools/warp-on-device.md):
-# unpack Warp (and its CPU compiler, so cpu and cuda:0 are compared in one process), run the whole
-# test suite on both devices, then the benchmarks. Results land in $OUT.
-# Call 1 (carry .device/warp.part00 .device/warp-clang.so.xz):
-#     cp .device/warp.part00 .device/warp-clang.so.xz /tmp/
-# Call 2 (carry .device/warp.part01 .device/wheels): bash bench/device_run.sh [points|mesh|all]
+# Everything camkernels needs from a GPU visit (see ../shared/tools/warp-on-device.md and
+# bench/RESULTS.md), in three calls made back to back while the machine stays warm:
+#   1. carry .device/warp.part00 .device/warp-clang.so.xz:  cp .device/warp.part00 .device/warp-clang.so.xz /tmp/
+#   2. carry .device/warp.part01 .device/wheels:             bash bench/device_run.sh tests
+#   3. (nothing to carry):                                   bash bench/device_run.sh bench
+# Warp's CPU compiler is unpacked too, so the tests compare cpu and cuda:0 in one process.
 set -uo pipefail
-what=${1:-all}
+what=${1:-tests}
 OUT=${OUT:-/tmp/out}
 mkdir -p "$OUT"
 if [ ! -d /tmp/site/warp ]; then
@@ -17,21 +17,31 @@ if [ ! -d /tmp/site/warp ]; then
 fi
 export PYTHONPATH=/tmp/site
 python3 -m pip install -q --no-deps --no-build-isolation --no-index -e . > /dev/null 2>&1 || exit 4
-nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee "$OUT/gpu.txt"
-python3 -c "import warp as wp; wp.init(); print(wp.get_devices(), wp.is_cpu_available())" | tee -a "$OUT/gpu.txt"
-date -u +%Y-%m-%dT%H:%MZ | tee -a "$OUT/gpu.txt"
-if [ "$what" = points ] || [ "$what" = all ]; then
+{ nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
+  python3 -c "import warp as wp; wp.config.log_level = wp.LOG_WARNING; wp.init(); print(wp.__version__, wp.get_devices(), 'cpu compiler:', wp.is_cpu_available())"
+  date -u +%Y-%m-%dT%H:%MZ; } | tee -a "$OUT/gpu.txt"
+if [ "$what" = tests ]; then
   t0=$(date +%s)
-  timeout 420 python3 -m pytest -q -x -p no:cacheprovider tests > "$OUT/tests.txt" 2>&1
+  timeout 500 python3 -m pytest -q -p no:cacheprovider tests > "$OUT/tests.txt" 2>&1
   echo "pytest rc=$? in $(( $(date +%s) - t0 )) s" | tee -a "$OUT/tests.txt"
-  tail -n 5 "$OUT/tests.txt"
+  grep -E "passed|failed|error" "$OUT/tests.txt" | tail -n 3
+  grep -E "^FAILED|^ERROR" "$OUT/tests.txt" | head -n 20
+fi
+if [ "$what" = bench ]; then
+  P="python3 bench/points.py --device cuda:0 --reference-max 0 --repeats 20"
   for args in "--n 100000000 --width 1920 --height 1080" \
               "--n 100000000 --width 1920 --height 1080 --cloud scene" \
               "--n 100000000 --width 1920 --height 1080 --k 4" \
               "--n 10000000 --width 1920 --height 1080 --radius 1.5" \
-              "--n 10000000 --width 640 --height 480 --camera LinearPushbroom" \
-              "--n 10000000 --width 640 --height 480 --camera ParaPerspective"; do
-    timeout 120 python3 bench/points.py --device cuda:0 $args --reference-max 0 --repeats 20 2>&1 \
-      | grep -v "^Module\|^Warp" | tee -a "$OUT/points_gpu.txt"
+              "--n 10000000 --width 640 --height 480 --camera LinearPushbroom --baselines none" \
+              "--n 10000000 --width 640 --height 480 --camera ParaPerspective --baselines none"; do
+    timeout 100 $P $args 2>&1 | grep -v "^Module" | tee -a "$OUT/points_gpu.txt"
+  done
+  M="python3 bench/mesh.py --device cuda:0 --repeats 20 --reference-max 0"
+  for args in "--faces 1000000 --width 1920 --height 1080 --bvh sah" \
+              "--faces 1000000 --width 1920 --height 1080 --bvh lbvh" \
+              "--faces 100000 --width 640 --height 480 --bvh sah" \
+              "--faces 1000000 --width 640 --height 480 --bvh sah"; do
+    timeout 100 $M $args 2>&1 | grep -v "^Module" | tee -a "$OUT/mesh_gpu.txt"
   done
 fi

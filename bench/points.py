@@ -52,14 +52,16 @@ def timed(fn, repeats: int, warmup: int, sync) -> list[float]:
     return out
 
 
-def report(rows: list[dict], name: str, n: int, times: list[float], **extra) -> None:
+def report(rows: list[dict], name: str, n: int, times: list[float], unit: str = "pts",
+           **extra) -> None:
+    """Record and print the median and minimum of ``times`` for ``n`` items (points, pixels)."""
     med = statistics.median(times)
     row = {"what": name, "n": n, "ms": 1e3 * med, "min_ms": 1e3 * min(times),
-           "points_per_s": n / med, **extra}
+           f"{unit}_per_s": n / med, **extra}
     rows.append(row)
     ex = " ".join(f"{k}={v}" for k, v in extra.items())
-    print(f"{name:42s} n={n:<11d} {1e3 * med:10.3f} ms  (min {1e3 * min(times):.3f})  "
-          f"{n / med / 1e6:10.1f} Mpts/s {ex}", flush=True)
+    print(f"{name:46s} n={n:<11d} {1e3 * med:10.3f} ms  (min {1e3 * min(times):.3f})  "
+          f"{n / med / 1e6:10.1f} M{unit}/s {ex}", flush=True)
 
 
 def main(argv=None) -> int:

@@ -63,11 +63,14 @@ def project_points(points: Any, camera: Any, *, near: float | None = None,
     uv = wp.empty((m, n, 1 if line else 2), dtype=wp.float64, device=dev)
     depth = wp.empty((m, n), dtype=wp.float64, device=dev)
     valid = wp.empty((m, n), dtype=wp.bool, device=dev)
-    if n:
-        arr = _arrays.rows(pts, 0, n, dev)
-        kern = kp.PROJECT[cams[0].kind, arr.dtype]
-        wp.launch(kern, dim=(m, n), inputs=[arr, _camera_array(cams, dev), lo, hi, uv, depth, valid],
-                  device=dev)
+    if n > 2**31 - 1:
+        raise ValueError(f"points: at most 2**31 - 1 points per call to project_points, got {n}")
+    cam_arr = _camera_array(cams, dev)
+    chunk = max(1, MAX_CHUNK // m)
+    for start in range(0, n, chunk):
+        arr = _arrays.rows(pts, start, min(n, start + chunk), dev)
+        wp.launch(kp.PROJECT[cams[0].kind, arr.dtype], dim=(m, arr.shape[0]),
+                  inputs=[arr, cam_arr, lo, hi, start, uv, depth, valid], device=dev)
     lead = (m,) if batched else ()
     return Projection(uv=_arrays.finish(uv, lead + ((n,) if line else (n, 2)), as_numpy),
                       depth=_arrays.finish(depth, lead + (n,), as_numpy),

@@ -62,16 +62,17 @@ def _make(kind: str, dtype):
 
     @wp.kernel(enable_backward=False)
     def project(points: wp.array2d(dtype=dtype), cams: wp.array(dtype=Params),
-                near: wp.float64, far: wp.float64, uv: wp.array3d(dtype=wp.float64),
+                near: wp.float64, far: wp.float64, offset: int, uv: wp.array3d(dtype=wp.float64),
                 depth: wp.array2d(dtype=wp.float64), valid: wp.array2d(dtype=wp.bool)):
-        """Per-point image coordinates, depth and validity."""
+        """Per-point image coordinates, depth and validity (point i goes to slot offset + i)."""
         ci, i = wp.tid()
         r = image(cams[ci], points, i)
-        uv[ci, i, 0] = r[0]
+        o = offset + i
+        uv[ci, o, 0] = r[0]
         if uv.shape[2] == 2:
-            uv[ci, i, 1] = r[1]
-        depth[ci, i] = r[2]
-        valid[ci, i] = finite(r[0]) and finite(r[1]) and finite(r[2]) and r[2] >= near and r[2] <= far
+            uv[ci, o, 1] = r[1]
+        depth[ci, o] = r[2]
+        valid[ci, o] = finite(r[0]) and finite(r[1]) and finite(r[2]) and r[2] >= near and r[2] <= far
 
     @wp.func
     def splat(points: wp.array2d(dtype=dtype), cam: Params, ci: int, i: int, width: int,
