@@ -23,11 +23,13 @@ def device_of(x: Any) -> str | None:
         return str(x.device)
     if isinstance(x, np.ndarray) or isinstance(x, (list, tuple)):
         return None
-    dev = getattr(x, "device", None)
-    if dev is not None and hasattr(x, "__dlpack__"):
-        typ = getattr(dev, "type", str(dev))
-        if typ == "cuda":
-            return f"cuda:{getattr(dev, 'index', 0) or 0}"
+    if hasattr(x, "__dlpack_device__"):
+        try:
+            kind, index = x.__dlpack_device__()
+        except Exception:  # noqa: BLE001 - not a usable DLPack producer: treat as host data
+            return None
+        if int(kind) in (2, 3, 13):  # kDLCUDA, kDLCUDAHost, kDLCUDAManaged
+            return f"cuda:{int(index)}"
         return "cpu"
     return None
 

@@ -43,10 +43,12 @@ class DeviceMesh:
         wp = _arrays.warp()
         self.device = _arrays.resolve_device(device, None)
         self.world_dim = dim
-        V = _checks.points_array(vertices, "vertices", dim).astype(np.float64)
-        F = _checks.faces_array(faces, len(V), arity=dim)
-        if len(F) > 2**31 - 1:
-            raise ValueError(f"faces: at most 2**31 - 1 faces, got {len(F)}")
+        V = np.array(_checks.points_array(vertices, "vertices", dim), dtype=np.float64)
+        F = np.array(_checks.faces_array(faces, len(V), arity=dim), dtype=np.int64)
+        V.setflags(write=False)
+        F.setflags(write=False)
+        if len(F) > 2**31 - 1 or len(V) > 2**31 - 1:
+            raise ValueError(f"vertices and faces: at most 2**31 - 1 each, got {len(V)} and {len(F)}")
         if bvh not in ("sah", "lbvh", "median"):
             raise ValueError(f"bvh must be 'sah', 'lbvh' or 'median', got {bvh!r}")
         self.vertices, self.faces = V, F
@@ -57,6 +59,8 @@ class DeviceMesh:
         self.valid_faces = np.nonzero(ok)[0]
         used = V[F[self.valid_faces]].reshape(-1, dim) if len(self.valid_faces) else np.zeros((0, dim))
         self.bounds = (used.min(0), used.max(0)) if len(used) else None
+        #: Size of the scene: the float32 rounding of rays crossing it is relative to this.
+        self.extent = float(max(np.abs(used).max(initial=0.0), np.ptp(used, axis=0).max(initial=0.0)))
         self._bvh = None
         self.bvh_build_ms: float | None = None
 
@@ -70,7 +74,10 @@ class DeviceMesh:
             lo = np.column_stack([lo, np.full(len(lo), -1.0)])
             hi = np.column_stack([hi, np.full(len(hi), 1.0)])
         scale = np.maximum(np.abs(lo).max(1, initial=0), np.abs(hi).max(1, initial=0))[:, None]
-        pad = _BOX_PAD * (1.0 + scale) + (hi - lo) * _BOX_PAD
+        extent = max(np.abs(V[self.faces[self.valid_faces]]).max(initial=0.0), self.extent)
+        # float32 rays are off by ~6e-8 of the scene size (start point, direction over the
+        # crossing), faces by ~6e-8 of their coordinates: a 1e-6 relative pad covers both
+        pad = _BOX_PAD * (1.0 + scale + extent) + (hi - lo) * _BOX_PAD
         lo32 = np.nextafter((lo - pad).astype(np.float32), np.float32(-np.inf))
         hi32 = np.nextafter((hi + pad).astype(np.float32), np.float32(np.inf))
         return lo32, hi32
@@ -131,10 +138,10 @@ def _depth_span(cam: Camera, bounds, near: float, far: float) -> tuple[float, fl
     else:  # line
         dep = apply_linear(A, corners)[:, 1]
     dlo, dhi = cam.depth_domain
-    s0 = max(near, dep.min(), dlo if np.isfinite(dlo) else -np.inf)
-    s1 = min(far, dep.max(), dhi if np.isfinite(dhi) else np.inf)
     pad = 1e-6 * (1.0 + abs(dep).max())
-    return s0 - pad, s1 + pad
+    s0 = max(near, dep.min() - pad, dlo)
+    s1 = min(far, dep.max() + pad, dhi)
+    return s0, s1
 
 
 def render_mesh(vertices: Any, faces: Any, camera: Any, width: int, height: int | None, *,
@@ -164,6 +171,8 @@ def render_mesh(vertices: Any, faces: Any, camera: Any, width: int, height: int 
         float32 ([M,] H, W, 3) weights of ``faces[face]``'s vertices, zeros where empty.
     """
     args = _render_args.render_args(camera, width, height, near=near, far=far)
+    if len(args.cameras) * args.width * args.height > 2**31 - 1:
+        raise ValueError("cameras x height x width must be < 2**31 pixels: render the batch in parts")
     if not isinstance(cull_backfaces, (bool, np.bool_)):
         raise TypeError(f"cull_backfaces must be a bool, got {type(cull_backfaces).__name__}")
     if method not in ("auto", "raster", "raycast"):
@@ -186,6 +195,8 @@ def render_mesh(vertices: Any, faces: Any, camera: Any, width: int, height: int 
         mesh = DeviceMesh(V, F, dim=cams[0].world_dim, device=device)
     if mesh.world_dim != cams[0].world_dim:
         raise ValueError(f"a {type(cams[0]).__name__} needs a {cams[0].world_dim}D mesh, got {mesh.world_dim}D")
+    if len(cams) * len(mesh.faces) > 2**31 - 1:
+        raise ValueError("cameras x faces must be < 2**31: render the batch in parts")
     wp = _arrays.warp()
     dev = mesh.device
     m, H, W = len(cams), args.height, args.width
@@ -289,10 +300,24 @@ def _raycast(mesh: DeviceMesh, cams, args, cull, empty_mesh, depth, face, bary) 
         bvh_id = bvh.id
     which, params = _ray_params(cams, dev)
     lo, hi = cams[0].depth_domain
+    box = _ray_box(mesh)
     wp.launch(km.RAYCAST[which], dim=m * H * W,
               inputs=[mesh.V, mesh.F, items, wp.uint64(bvh_id), params,
-                      wp.array(spans, dtype=wp.float64, device=dev), W, H, args.near, args.far,
-                      lo, hi, int(cull), depth, face, bary], device=dev)
+                      wp.array(spans, dtype=wp.float64, device=dev), box[0], box[1], W, H,
+                      args.near, args.far, lo, hi, int(cull), depth, face, bary], device=dev)
+
+
+def _ray_box(mesh: DeviceMesh):
+    """The mesh's bounding box, padded, as float64 3-vectors: rays are clipped to it before the
+    float32 traversal starts, so the start point is never far from the geometry."""
+    wp = _arrays.warp()
+    if mesh.bounds is None:
+        return wp.vec3d(0.0, 0.0, 0.0), wp.vec3d(-1.0, -1.0, -1.0)
+    lo, hi = mesh.bounds
+    pad = 1e-6 * (1.0 + mesh.extent)
+    if mesh.world_dim == 2:
+        lo, hi = np.append(lo, -1.0), np.append(hi, 1.0)
+    return wp.vec3d(*(lo - pad)), wp.vec3d(*(hi + pad))
 
 
 def _curvecast(mesh: DeviceMesh, cam: ParaPerspective, args, cull, empty_mesh, depth, face, bary) -> None:
@@ -314,6 +339,7 @@ def _curvecast(mesh: DeviceMesh, cam: ParaPerspective, args, cull, empty_mesh, d
     Vd = wp.array(Vc, dtype=wp.float64, device=dev)
     wp.launch(km.curvecast, dim=H * W,
               inputs=[Vd, mesh.F, items, wp.uint64(bvh_id), kpara.params(cam),
-                      wp.array(span, dtype=wp.float64, device=dev), CURVE_PIECES, W, H, args.near,
+                      wp.array(span, dtype=wp.float64, device=dev), float(np.abs(Vc).max(initial=0.0)),
+                      CURVE_PIECES, W, H, args.near,
                       args.far, int(cull), depth, face, bary], device=dev)
     wp.synchronize_device(dev)  # the camera-frame BVH is freed on return

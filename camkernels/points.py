@@ -59,12 +59,12 @@ def project_points(points: Any, camera: Any, *, near: float | None = None,
     wp = _arrays.warp()
     kc, kp = _kernels()
     n, m = _arrays.n_rows(pts), len(cams)
+    if n > 2**31 - 1:
+        raise ValueError(f"points: at most 2**31 - 1 points per call to project_points, got {n}")
     line = cams[0].image_dim == 1
     uv = wp.empty((m, n, 1 if line else 2), dtype=wp.float64, device=dev)
     depth = wp.empty((m, n), dtype=wp.float64, device=dev)
     valid = wp.empty((m, n), dtype=wp.bool, device=dev)
-    if n > 2**31 - 1:
-        raise ValueError(f"points: at most 2**31 - 1 points per call to project_points, got {n}")
     cam_arr = _camera_array(cams, dev)
     chunk = max(1, MAX_CHUNK // m)
     for start in range(0, n, chunk):

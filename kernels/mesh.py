@@ -397,7 +397,8 @@ def _make_raycast(ray, Params):
     @wp.kernel(enable_backward=False)
     def raycast(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
                 items: wp.array(dtype=wp.int32), bvh: wp.uint64, cams: wp.array(dtype=Params),
-                span: wp.array2d(dtype=wp.float64), width: int, height: int, near: wp.float64,
+                span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d, box_hi: wp.vec3d,
+                width: int, height: int, near: wp.float64,
                 far: wp.float64, lo: wp.float64, hi: wp.float64, cull: int,
                 depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
                 bary: wp.array2d(dtype=wp.float32)):
@@ -415,6 +416,15 @@ def _make_raycast(ray, Params):
         bb = wp.vec3d(ZERO, ZERO, ZERO)
         s0 = span[ci, 0]  # depths where the mesh can be, within the clip range
         s1 = span[ci, 1]
+        # clip to the mesh's box (the ray's parameter is the depth)
+        for k in range(3):
+            if D[k] != ZERO:
+                ta = (box_lo[k] - O[k]) / D[k]
+                tb = (box_hi[k] - O[k]) / D[k]
+                s0 = wp.max(s0, wp.min(ta, tb))
+                s1 = wp.min(s1, wp.max(ta, tb))
+            elif O[k] < box_lo[k] or O[k] > box_hi[k]:
+                s1 = s0 - ONE
         if finite(O[0] + O[1] + O[2] + D[0] + D[1] + D[2]) and s0 <= s1:
             start = O + s0 * D
             margin = wp.float64(1e-5) * (ONE + wp.abs(s0) + wp.abs(s1))
@@ -500,7 +510,7 @@ def hit_curve(aa: wp.float64, bb: wp.float64, zb: wp.float64, X0: wp.vec3d, X1: 
 @wp.kernel(enable_backward=False)
 def curvecast(Vc: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
               items: wp.array(dtype=wp.int32), bvh: wp.uint64, cam: kpara.Params,
-              span: wp.array2d(dtype=wp.float64), pieces: int, width: int, height: int,
+              span: wp.array2d(dtype=wp.float64), extent: wp.float64, pieces: int, width: int, height: int,
               near: wp.float64, far: wp.float64, cull: int, depth: wp.array(dtype=wp.float32),
               face: wp.array(dtype=wp.int64), bary: wp.array2d(dtype=wp.float32)):
     """Para-perspective: walk the pixel's preimage curve in depth pieces, near to far; each
@@ -530,14 +540,29 @@ def curvecast(Vc: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
             ga = (wp.float64(2.0) * zb - za) / zz
             gc = (wp.float64(2.0) * zb - zc) / zz
             pa = wp.vec3d(a_ / ga, b_ / ga, za)
-            pc = wp.vec3d(a_ / gc, b_ / gc, zc)
-            lo3 = wp.min(pa, pc)
-            hi3 = wp.max(pa, pc)
-            pad = wp.float64(1e-6) * (ONE + wp.max(wp.max(wp.abs(hi3[0]), wp.abs(hi3[1])), wp.abs(hi3[2]))
-                                      + wp.max(wp.max(wp.abs(lo3[0]), wp.abs(lo3[1])), wp.abs(lo3[2])))
-            query = wp.bvh_query_aabb(
-                bvh, wp.vec3f(wp.float32(lo3[0] - pad), wp.float32(lo3[1] - pad), wp.float32(lo3[2] - pad)),
-                wp.vec3f(wp.float32(hi3[0] + pad), wp.float32(hi3[1] + pad), wp.float32(hi3[2] + pad)))
+            big = wp.float32(3.0e38)
+            if gc > ZERO:
+                pc = wp.vec3d(a_ / gc, b_ / gc, zc)
+                lo3 = wp.min(pa, pc)
+                hi3 = wp.max(pa, pc)
+            else:
+                # the piece reaches the fold z = 2 Z, where (x, y) = (a, b) / g runs to infinity
+                lo3 = wp.vec3d(pa[0], pa[1], za)
+                hi3 = wp.vec3d(pa[0], pa[1], wp.float64(2.0) * zb)
+            pad = wp.float64(1e-6) * (ONE + extent + wp.max(wp.abs(lo3[0]), wp.abs(lo3[1]))
+                                      + wp.max(wp.abs(hi3[0]), wp.abs(hi3[1])) + wp.abs(hi3[2]))
+            lo32 = wp.vec3f(wp.float32(lo3[0] - pad), wp.float32(lo3[1] - pad), wp.float32(lo3[2] - pad))
+            hi32 = wp.vec3f(wp.float32(hi3[0] + pad), wp.float32(hi3[1] + pad), wp.float32(hi3[2] + pad))
+            if not (gc > ZERO):
+                if a_ > ZERO:
+                    hi32 = wp.vec3f(big, hi32[1], hi32[2])
+                if a_ < ZERO:
+                    lo32 = wp.vec3f(-big, lo32[1], lo32[2])
+                if b_ > ZERO:
+                    hi32 = wp.vec3f(hi32[0], big, hi32[2])
+                if b_ < ZERO:
+                    lo32 = wp.vec3f(lo32[0], -big, lo32[2])
+            query = wp.bvh_query_aabb(bvh, lo32, hi32)
             item = int(0)
             while wp.bvh_query_next(query, item):
                 f = items[item]

@@ -1,25 +1,22 @@
 """Warp point kernels: bulk projection and depth/index (k-)buffers, one specialisation per camera
 kind and point dtype (generated at import, compiled together on first use).
 
-Ownership is decided by the int64 keys of ``keys.py`` and ``atomic_min``. A k-buffer keeps the k smallest keys per pixel with an atomic-min cascade: each
-slot keeps the smaller of its value and the carried key and passes the larger on. The final
-contents do not depend on the order of the atomics, so every device gives the same buffers.
+Ownership is decided by the int64 keys of ``keys.py`` and ``atomic_min``. A k-buffer keeps the k
+smallest keys per pixel with an atomic-min cascade: each slot keeps the smaller of its value and
+the carried key and passes the larger on. The final contents do not depend on the order of the
+atomics, so every device gives the same buffers.
 """
 
 import numpy as np
 import warp as wp
 
 from .cameras import KINDS, WORLD_DIM
-
-# IEEE operations exactly as written, no fused multiply-add: CPU and CUDA (and the numpy
-# reference, which evaluates the same expressions in the same order) agree bit for bit.
-wp.set_module_options({"fuse_fp": False})
-
 from .keys import EMPTY, HALF, ONE, ZERO, depth_key, finite, finite32, key_depth, key_index
 
 # IEEE operations exactly as written, no fused multiply-add: CPU and CUDA (and the numpy
 # reference, which evaluates the same expressions in the same order) agree bit for bit.
 wp.set_module_options({"fuse_fp": False})
+
 
 @wp.func
 def insert(keys: wp.array(dtype=wp.int64), base: int, k: int, key: wp.int64):

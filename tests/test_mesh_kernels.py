@@ -290,3 +290,60 @@ def test_raster_and_raycast_agree_on_dense_meshes(device, R, seed):
     b = ck.render_mesh(V, F, cam, 32, 24, device=device, method="raycast")
     amb = reference.ambiguous_mesh(V, F, cam, 32, 24)
     np.testing.assert_array_equal(a.face[~amb], b.face[~amb])
+
+
+# --- regressions found in review -------------------------------------------------------------
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_paraperspective_faces_near_the_fold(device):
+    """A face just before z = 2 Z, where the pixel curves run off to infinity, and a mesh box that
+    reaches past the fold: the last curve piece must still see the face."""
+    K = np.array([[100.0, 0, 32], [0, 100.0, 24], [0, 0, 1.0]])
+    cam = ck.ParaPerspective(K, np.eye(3), np.zeros(3), zbar=5.0)
+    V = np.array([[10, -1000, 9.9], [1000, -1000, 9.9], [10, 1000, 9.9],
+                  [-30, -30, 1.0], [-29, -30, 1.0], [-30, -29, 1.0],
+                  [-1000, -1000, 20.0], [-999, -1000, 20.0], [-1000, -999, 20.0]])
+    F = np.arange(9).reshape(3, 3)
+    got, want, amb = assert_mesh_matches(V, F, cam, 64, 48, device, "raycast")
+    assert (want.face == 0).sum() > 1000
+
+
+@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("seed", range(3))
+def test_ray_caster_far_from_a_small_mesh(seed, device):
+    """A camera ~1400 units from a 0.03-unit grid, and a tiny face near the camera widening the
+    depth span: the float32 traversal must not lose faces (rays are clipped to the mesh box)."""
+    rng = np.random.default_rng(seed)
+    eye = np.array([1000.0, 300.0, -1000.0]) + rng.uniform(-5, 5, 3)
+    R, t = ck.geometry.look_at(eye, np.zeros(3), up=(0.0, -1.0, 0.0))
+    cam = ck.ScaledOrthographic(R, t, 2000.0, principal_point=(32, 32))
+    n, s = 6, 0.005
+    V, F = [], []
+    for i in range(n):
+        for j in range(n):
+            b, x0, y0 = len(V), -0.015 + i * s, -0.015 + j * s
+            V += [[x0, y0, 0], [x0 + s, y0, 0], [x0, y0 + s, 0], [x0 + s, y0 + s, 0]]
+            F += [[b, b + 1, b + 2], [b + 1, b + 3, b + 2]]
+    c = eye * 0.999 + np.array([5, 0, 0])
+    b = len(V)
+    V += [c, c + [1e-3, 0, 0], c + [0, 1e-3, 0]]
+    F += [[b, b + 1, b + 2]]
+    got, want, amb = assert_mesh_matches(np.array(V), np.array(F), cam, 64, 64, device, "raycast")
+    assert (want.face >= 0).sum() > 2000
+
+
+def test_device_mesh_keeps_its_own_copy():
+    V, F = ck.scenes.default_mesh()
+    F = np.array(F, dtype=np.int64)
+    dm = ck.prepare_mesh(V, F)
+    assert not np.shares_memory(dm.faces, F) and not dm.faces.flags.writeable
+    want = ck.render_mesh(V, F.copy(), ck.scenes.default_cameras(40, 30)["Pinhole"], 40, 30, method="raycast")
+    F[:] = F[::-1].copy()  # the caller reuses its buffer before the first ray cast
+    got = ck.render_mesh(dm, None, ck.scenes.default_cameras(40, 30)["Pinhole"], 40, 30, method="raycast")
+    np.testing.assert_array_equal(got.face, want.face)
+
+
+def test_batch_size_guards():
+    cam = ck.Pinhole.from_intrinsics(f=1)
+    with pytest.raises(ValueError, match="2\\*\\*31 pixels"):
+        ck.render_mesh(np.eye(3), np.array([[0, 1, 2]]), [cam] * 300, 4096, 2048)
