@@ -60,7 +60,8 @@ class DeviceMesh:
         used = V[F[self.valid_faces]].reshape(-1, dim) if len(self.valid_faces) else np.zeros((0, dim))
         self.bounds = (used.min(0), used.max(0)) if len(used) else None
         #: Size of the scene: the float32 rounding of rays crossing it is relative to this.
-        self.extent = float(max(np.abs(used).max(initial=0.0), np.ptp(used, axis=0).max(initial=0.0)))
+        self.extent = float(max(np.abs(used).max(initial=0.0),
+                                np.ptp(used, axis=0).max(initial=0.0) if len(used) else 0.0))
         self._bvh = None
         self.bvh_build_ms: float | None = None
 
