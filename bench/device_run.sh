@@ -22,7 +22,7 @@ python3 -m pip install -q --no-deps --no-build-isolation --no-index -e . > /dev/
   date -u +%Y-%m-%dT%H:%MZ; } | tee -a "$OUT/gpu.txt"
 if [ "$what" = tests ]; then
   t0=$(date +%s)
-  timeout 500 python3 -m pytest -q -p no:cacheprovider tests > "$OUT/tests.txt" 2>&1
+  CAMKERNELS_EXAMPLES=${CAMKERNELS_EXAMPLES:-25} timeout 500 python3 -m pytest -q -p no:cacheprovider tests > "$OUT/tests.txt" 2>&1
   echo "pytest rc=$? in $(( $(date +%s) - t0 )) s" | tee -a "$OUT/tests.txt"
   grep -E "passed|failed|error" "$OUT/tests.txt" | tail -n 3
   grep -E "^FAILED|^ERROR" "$OUT/tests.txt" | head -n 20
