@@ -2,7 +2,8 @@
 # Everything camkernels needs from a GPU visit (see ../shared/tools/warp-on-device.md and
 # bench/RESULTS.md), in three calls made back to back while the machine stays warm:
 #   1. carry .device/warp.part00 .device/warp-clang.so.xz:  cp .device/warp.part00 .device/warp-clang.so.xz /tmp/
-#   2. carry .device/warp.part01 .device/wheels:             bash bench/device_run.sh tests
+#   2. carry .device/warp.part01 .device/wheels .device/warpcache: bash bench/device_run.sh tests
+# (.device/warpcache: CUDA kernels precompiled here by `python bench/device_prep.py`)
 #   3. (nothing to carry):                                   bash bench/device_run.sh bench
 # Warp's CPU compiler is unpacked too, so the tests compare cpu and cuda:0 in one process.
 set -uo pipefail
@@ -16,6 +17,8 @@ if [ ! -d /tmp/site/warp ]; then
   python3 -m pip install -q --no-index --no-deps --target /tmp/site .device/wheels/*.whl || exit 3
 fi
 export PYTHONPATH=/tmp/site
+if [ -d .device/warpcache ] && [ ! -d /tmp/warpcache ]; then cp -r .device/warpcache /tmp/warpcache; fi
+export WARP_CACHE_PATH=/tmp/warpcache
 python3 -m pip install -q --no-deps --no-build-isolation --no-index -e . > /dev/null 2>&1 || exit 4
 { nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
   python3 -c "import warp as wp; wp.config.log_level = wp.LOG_WARNING; wp.init(); print(wp.__version__, wp.get_devices(), 'cpu compiler:', wp.is_cpu_available())"

@@ -1,0 +1,22 @@
+"""Before a GPU visit: compile the Warp modules for Hopper (sm_90, CUBIN) into .device/warpcache so
+the lent machine finds them in its kernel cache instead of compiling (device time is scarce).
+Run from the repository root after the last kernel change: python bench/device_prep.py"""
+
+import os
+import sys
+
+root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+os.environ["WARP_CACHE_PATH"] = os.path.join(root, ".device", "warpcache")
+
+import warp as wp  # noqa: E402
+
+wp.config.log_level = wp.LOG_WARNING
+wp.init()
+
+import camkernels.kernels.mesh as km  # noqa: E402
+import camkernels.kernels.points as kp  # noqa: E402
+
+for mod in (kp, km):
+    for path in wp.compile_aot_module(mod, arch=90, use_ptx=False):
+        print(path)
+sys.exit(0)
