@@ -1,6 +1,7 @@
-"""``python -m camkernels``: render the built-in default scene through every camera model with the
-Warp kernels and print a summary (points drawn, pixels covered, depth range, time), checking each
-buffer against the numpy reference."""
+"""``python -m camkernels``: render the built-in default scene (a point cloud and a torus mesh)
+through every camera model with the Warp kernels and print a summary (points drawn, pixels
+covered, depth range, time), checking the buffers against the numpy reference. Exits 1 if any
+differ."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import time
 
 import numpy as np
 
+from . import mesh as _mesh
 from . import points as _points
 from . import reference, scenes
 
@@ -27,11 +29,11 @@ def main(argv: list[str] | None = None) -> int:
     mesh_cams = scenes.default_cameras(mw, mh)
     V3, F3 = scenes.default_mesh()
     V2, F2 = scenes.default_polygon_2d()
-    print(f"camkernels default scene: {len(pts3)} points (Warp on {args.device}, k=1 and k=4 with "
-          f"radius 1.5) at {args.width}x{args.height}; torus of {len(F3)} triangles at {mw}x{mh} "
-          "(numpy reference)")
+    print(f"camkernels default scene on Warp {args.device}: {len(pts3)} points (k=1, and k=4 with "
+          f"radius 1.5) at {args.width}x{args.height}; a torus of {len(F3)} triangles at "
+          f"{args.width}x{args.height} (method auto), checked against the numpy reference at {mw}x{mh}")
     print(f"{'model':30s} {'drawn':>8s} {'pixels':>8s} {'depth range':>17s} {'ms':>7s} {'ms k=4':>7s}"
-          f" {'= ref':>6s} | {'mesh px':>7s}")
+          f" {'= ref':>6s} | {'mesh':>7s} {'px':>7s} {'ms':>7s} {'= ref':>6s}")
     bad = 0
     for name, cam in cams.items():
         line = cam.image_dim == 1
@@ -50,9 +52,19 @@ def main(argv: list[str] | None = None) -> int:
         d = res.depth[filled]
         rng = f"{d.min():7.3f}..{d.max():<7.3f}" if d.size else "empty".rjust(17)
         V, F = (V2, F2) if line else (V3, F3)
-        mres = reference.render_mesh(V, F, mesh_cams[name], mw, None if line else mh)
+        method = "raster" if cam.kind in _mesh.RASTER_KINDS else "raycast"
+        _mesh.render_mesh(V, F, cam, 8, None if line else 8, device=args.device)  # compile
+        t3 = time.perf_counter()
+        mres = _mesh.render_mesh(V, F, cam, args.width, h, device=args.device)
+        t4 = time.perf_counter()
+        small = _mesh.render_mesh(V, F, mesh_cams[name], mw, None if line else mh, device=args.device)
+        ref = reference.render_mesh(V, F, mesh_cams[name], mw, None if line else mh)
+        amb = reference.ambiguous_mesh(V, F, mesh_cams[name], mw, None if line else mh)
+        msame = np.array_equal(small.face[~amb], ref.face[~amb])
+        bad += not msame
         print(f"{name:30s} {drawn:8d} {int(filled.sum()):8d} {rng:>17s} {1e3 * (t1 - t0):7.1f}"
-              f" {1e3 * (t2 - t1):7.1f} {'yes' if same else 'NO':>6s} | {int((mres.face >= 0).sum()):7d}")
+              f" {1e3 * (t2 - t1):7.1f} {'yes' if same else 'NO':>6s} | {method:>7s}"
+              f" {int((mres.face >= 0).sum()):7d} {1e3 * (t4 - t3):7.1f} {'yes' if msame else 'NO':>6s}")
         del res4
     return 1 if bad else 0
 

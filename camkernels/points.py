@@ -24,10 +24,13 @@ def _kernels():
     return kc, kp
 
 
-def _camera_array(cams, device: str):
+def _camera_array(cams, device: str, kind: str | None = None):
+    """The cameras' kernel parameters as a Warp struct array (possibly empty)."""
     wp = _arrays.warp()
     kc, _ = _kernels()
-    mod = kc.KINDS[cams[0].kind]
+    mod = kc.KINDS[kind or cams[0].kind]
+    if not cams:
+        return wp.empty(0, dtype=mod.Params, device=device)
     return wp.array([mod.params(c) for c in cams], dtype=mod.Params, device=device)
 
 
@@ -120,7 +123,9 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
     chunk = max(1, min(chunk, MAX_CHUNK // m))
     wp = _arrays.warp()
     kc, kp = _kernels()
-    cams = _camera_array(args.cameras, dev)
+    # one camera goes by value (its parameters then sit in the kernel's constant bank)
+    cam0 = kc.KINDS[args.cameras[0].kind].params(args.cameras[0])
+    cams = _camera_array(args.cameras if m > 1 else (), dev, args.cameras[0].kind)
     keys = kp.empty_keys(slots, dev)
     depth = wp.empty(slots, dtype=wp.float32, device=dev)
     index = wp.empty(slots, dtype=wp.int64, device=dev)
@@ -133,8 +138,8 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
         if start > 0:
             keys.fill_(int(np.iinfo(np.int64).max))
         wp.launch(kp.RENDER[args.cameras[0].kind, arr.dtype], dim=m * (stop - start),
-                  inputs=[arr, cams, args.width, args.height, args.k, args.radius, args.near,
-                          args.far, keys], device=dev)
+                  inputs=[arr, cam0, cams, args.width, args.height, args.k, args.radius,
+                          args.near, args.far, keys], device=dev)
         if start == 0:
             wp.launch(kp.resolve, dim=slots, inputs=[keys, wp.int64(0), depth, index], device=dev)
             continue

@@ -112,19 +112,18 @@ def _make(kind: str, dtype):
                     insert(keys, (base + row * width + col) * k, k, key)
 
     @wp.kernel(enable_backward=False)
-    def render(points: wp.array2d(dtype=dtype), cams: wp.array(dtype=Params),
+    def render(points: wp.array2d(dtype=dtype), cam0: Params, cams: wp.array(dtype=Params),
                width: int, height: int, k: int, radius: wp.float64, near: wp.float64,
                far: wp.float64, keys: wp.array(dtype=wp.int64)):
         """Insert every drawable point's key into the pixels it covers; thread t is point
-        t % N of camera t // N."""
+        t % N of camera t // N (a single camera comes by value, ``cams`` then being empty)."""
         t = wp.tid()
-        n = points.shape[0]
-        ci = int(0)
-        i = t
-        if cams.shape[0] > 1:
+        if cams.shape[0] == 0:
+            splat(points, cam0, 0, t, width, height, k, radius, near, far, keys)
+        else:
+            n = points.shape[0]
             ci = t / n
-            i = t - ci * n
-        splat(points, cams[ci], ci, i, width, height, k, radius, near, far, keys)
+            splat(points, cams[ci], ci, t - ci * n, width, height, k, radius, near, far, keys)
 
     return project, render
 

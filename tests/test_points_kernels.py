@@ -138,10 +138,11 @@ def test_no_write_outside_the_buffers(device):
             big = wp.full(n_slots + 2 * pad, 12345, dtype=wp.int64, device=device)
             keys = big[pad:pad + n_slots]
             keys.fill_(int(np.iinfo(np.int64).max))
-            cams = wp.array([kc.pinhole.params(cam)], dtype=kc.pinhole.Params, device=device)
+            cams = wp.empty(0, dtype=kc.pinhole.Params, device=device)
             pts = wp.array(X, dtype=wp.float64, device=device)
-            wp.launch(kp.RENDER["pinhole", wp.float64], dim=(1, len(X)),
-                      inputs=[pts, cams, W, H, k, radius, -np.inf, np.inf, keys], device=device)
+            wp.launch(kp.RENDER["pinhole", wp.float64], dim=len(X),
+                      inputs=[pts, kc.pinhole.params(cam), cams, W, H, k, radius, -np.inf, np.inf,
+                              keys], device=device)
             b = big.numpy()
             assert (b[:pad] == 12345).all() and (b[pad + n_slots:] == 12345).all()
             assert (b[pad:pad + n_slots] != 12345).all()
