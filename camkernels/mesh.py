@@ -252,14 +252,18 @@ def _raster(mesh: DeviceMesh, cams, args, cull: bool, depth, face, bary) -> None
         tiles = wp.empty(m * nf, dtype=wp.int64, device=dev)
         wp.launch(km.raster_setup, dim=(m, nf), inputs=[mesh.V, mesh.F, rc, W, H, args.near,
                                                         args.far, int(cull), bbox, tiles], device=dev)
+        common = [mesh.V, mesh.F, rc, W, H, args.near, args.far, tiles]
+        # tile 0 of every face, then the other tiles of the faces that have more
+        wp.launch(km.raster, dim=m * nf, inputs=common + [tiles, bbox, 1, wp.int64(0), keys], device=dev)
+        extra = wp.empty_like(tiles)
+        wp.launch(km.extra_tiles, dim=m * nf, inputs=[tiles, extra], device=dev)
         offsets = wp.empty_like(tiles)
-        wp.utils.array_scan(tiles, offsets, inclusive=False)
-        total = int(offsets[m * nf - 1:].numpy()[0] + tiles[m * nf - 1:].numpy()[0])
+        wp.utils.array_scan(extra, offsets, inclusive=False)
+        total = int(offsets[m * nf - 1:].numpy()[0] + extra[m * nf - 1:].numpy()[0])
         step = 1 << 30
         for u0 in range(0, total, step):
             wp.launch(km.raster, dim=min(step, total - u0),
-                      inputs=[mesh.V, mesh.F, rc, W, H, args.near, args.far, offsets, bbox,
-                              wp.int64(u0), keys], device=dev)
+                      inputs=common + [offsets, bbox, 0, wp.int64(u0), keys], device=dev)
     wp.launch(km.raster_resolve, dim=m * H * W, inputs=[mesh.V, mesh.F, rc, W, H, keys, depth,
                                                         face, bary], device=dev)
 

@@ -86,14 +86,24 @@ def edge_inside(e: wp.float64, c: wp.vec3d) -> bool:
 
 
 @wp.func
-def raster_eval(x0: wp.vec4d, x1: wp.vec4d, x2: wp.vec4d, u: wp.float64, v: wp.float64) -> wp.vec4d:
-    """(depth, b0, b1, b2) of the face at pixel centre (u, v); depth NaN outside."""
+def edge_coefficients(x0: wp.vec4d, x1: wp.vec4d, x2: wp.vec4d) -> wp.mat33d:
+    """Rows c_i = x_j x x_k (homogeneous image coordinates): E_i(p) = c_i . p."""
     a0 = xyw(x0)
     a1 = xyw(x1)
     a2 = xyw(x2)
     c0 = cross3(a1, a2)
     c1 = cross3(a2, a0)
     c2 = cross3(a0, a1)
+    return wp.mat33d(c0[0], c0[1], c0[2], c1[0], c1[1], c1[2], c2[0], c2[1], c2[2])
+
+
+@wp.func
+def raster_at(c: wp.mat33d, z: wp.vec3d, u: wp.float64, v: wp.float64) -> wp.vec4d:
+    """(depth, b0, b1, b2) of the face with edge coefficients c and vertex depths z at pixel
+    centre (u, v); depth NaN outside."""
+    c0 = wp.vec3d(c[0, 0], c[0, 1], c[0, 2])
+    c1 = wp.vec3d(c[1, 0], c[1, 1], c[1, 2])
+    c2 = wp.vec3d(c[2, 0], c[2, 1], c[2, 2])
     p = wp.vec3d(u, v, ONE)
     e0 = dot3(c0, p)
     e1 = dot3(c1, p)
@@ -110,7 +120,13 @@ def raster_eval(x0: wp.vec4d, x1: wp.vec4d, x2: wp.vec4d, u: wp.float64, v: wp.f
     b0 = e0 / s
     b1 = e1 / s
     b2 = e2 / s
-    return wp.vec4d((b0 * x0[3] + b1 * x1[3]) + b2 * x2[3], b0, b1, b2)
+    return wp.vec4d((b0 * z[0] + b1 * z[1]) + b2 * z[2], b0, b1, b2)
+
+
+@wp.func
+def raster_eval(x0: wp.vec4d, x1: wp.vec4d, x2: wp.vec4d, u: wp.float64, v: wp.float64) -> wp.vec4d:
+    """(depth, b0, b1, b2) of the face with vertex images x0, x1, x2 at pixel centre (u, v)."""
+    return raster_at(edge_coefficients(x0, x1, x2), wp.vec3d(x0[3], x1[3], x2[3]), u, v)
 
 
 @wp.func
@@ -184,24 +200,34 @@ def raster_setup(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
 @wp.kernel(enable_backward=False)
 def raster(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
            cams: wp.array(dtype=RasterCam), width: int, height: int, near: wp.float64,
-           far: wp.float64, offsets: wp.array(dtype=wp.int64), bbox: wp.array(dtype=wp.vec4i),
-           unit0: wp.int64, keys: wp.array(dtype=wp.int64)):
-    """One tile of one face: atomic_min of (depth32, face) into every pixel it covers."""
-    unit = unit0 + wp.int64(wp.tid())
-    lo = int(0)
-    hi = offsets.shape[0] - 1
-    while lo < hi:  # the last (camera, face) whose first tile is <= unit
-        mid = (lo + hi + 1) / 2
-        if offsets[mid] <= unit:
-            lo = mid
-        else:
-            hi = mid - 1
+           far: wp.float64, tiles: wp.array(dtype=wp.int64), offsets: wp.array(dtype=wp.int64),
+           bbox: wp.array(dtype=wp.vec4i), first: int, unit0: wp.int64,
+           keys: wp.array(dtype=wp.int64)):
+    """One tile of one face: atomic_min of (depth32, face) into every pixel it covers. With
+    ``first`` thread i takes tile 0 of (camera, face) i; otherwise unit0 + i is one of the
+    remaining tiles, found by a binary search in ``offsets`` (the exclusive scan of the
+    per-face tile counts minus one), so the common one-tile face needs no search."""
+    lo = wp.tid()
+    t = int(0)
+    if first != 0:
+        if tiles[lo] == wp.int64(0):
+            return
+    else:
+        unit = unit0 + wp.int64(wp.tid())
+        lo = int(0)
+        hi = offsets.shape[0] - 1
+        while lo < hi:  # the last (camera, face) whose first extra tile is <= unit
+            mid = (lo + hi + 1) / 2
+            if offsets[mid] <= unit:
+                lo = mid
+            else:
+                hi = mid - 1
+        t = int(unit - offsets[lo]) + 1
     nf = F.shape[0]
     ci = lo / nf
     f = lo - ci * nf
     cam = cams[ci]
     b = bbox[lo]
-    t = int(unit - offsets[lo])
     ntx = (b[1] - b[0] + TILE) / TILE
     ty = t / ntx
     tx = t - ty * ntx
@@ -212,10 +238,12 @@ def raster(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
     x0 = hom(cam.H, vertex(V, F[f, 0]))
     x1 = hom(cam.H, vertex(V, F[f, 1]))
     x2 = hom(cam.H, vertex(V, F[f, 2]))
+    coef = edge_coefficients(x0, x1, x2)
+    z = wp.vec3d(x0[3], x1[3], x2[3])
     base = ci * height * width
     for row in range(rs, re + 1):
         for col in range(cs, ce + 1):
-            r = raster_eval(x0, x1, x2, wp.float64(col) + wp.float64(0.5), wp.float64(row) + wp.float64(0.5))
+            r = raster_at(coef, z, wp.float64(col) + wp.float64(0.5), wp.float64(row) + wp.float64(0.5))
             d = r[0]
             if d > cam.lo and d < cam.hi and d >= near and d <= far:
                 d32 = wp.float32(d)
@@ -226,6 +254,13 @@ def raster(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
                     pix = base + row * width + col
                     if key < keys[pix]:
                         wp.atomic_min(keys, pix, key)
+
+
+@wp.kernel(enable_backward=False)
+def extra_tiles(tiles: wp.array(dtype=wp.int64), extra: wp.array(dtype=wp.int64)):
+    """Tiles beyond the first of each (camera, face)."""
+    i = wp.tid()
+    extra[i] = wp.max(tiles[i] - wp.int64(1), wp.int64(0))
 
 
 @wp.kernel(enable_backward=False)
