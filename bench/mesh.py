@@ -24,7 +24,7 @@ import camkernels as ck
 from camkernels import reference
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
-from points import report, timed  # noqa: E402  (same timing helpers as bench/points.py)
+from points import gpu_breakdown, report, timed  # noqa: E402  (bench/points.py's helpers)
 
 
 def height_field(faces: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -99,11 +99,8 @@ def main(argv=None) -> int:
                                          as_numpy=False), a.repeats, a.warmup, sync)
         report(rows, f"camkernels {method} on {dev} ({len(F)} faces)", pixels, t, unit="px")
         if dev.startswith("cuda"):
-            with wp.ScopedTimer("kernels", cuda_filter=wp.TIMING_ALL, synchronize=True, print=False) as st:
-                ck.render_mesh(dm, None, cam, a.width, a.height, method=method, as_numpy=False)
-            for r in st.timing_results:
-                print(f"    gpu {r.name:60s} {r.elapsed:8.3f} ms")
-            rows[-1]["gpu_breakdown_ms"] = {r.name: r.elapsed for r in st.timing_results}
+            gpu_breakdown(rows, lambda: ck.render_mesh(dm, None, cam, a.width, a.height, method=method,
+                                                       as_numpy=False))
         got = ck.render_mesh(dm, None, cam, a.width, a.height, method=method)
         rows[-1]["covered_pixels"] = int((got.face >= 0).sum())
     if pixels * len(F) <= a.reference_max:

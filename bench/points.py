@@ -64,6 +64,17 @@ def report(rows: list[dict], name: str, n: int, times: list[float], unit: str = 
           f"{n / med / 1e6:10.1f} M{unit}/s {ex}", flush=True)
 
 
+def gpu_breakdown(rows: list[dict], fn) -> None:
+    """Run ``fn`` once under Warp's CUDA activity timer; print and record each kernel's GPU time."""
+    import warp as wp
+
+    with wp.ScopedTimer("kernels", cuda_filter=wp.TIMING_ALL, synchronize=True, print=False) as st:
+        fn()
+    for r in st.timing_results:
+        print(f"    gpu {r.name:60s} {r.elapsed:8.3f} ms")
+    rows[-1]["gpu_breakdown_ms"] = {r.name: r.elapsed for r in st.timing_results}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--device", default="cpu")
@@ -106,11 +117,7 @@ def main(argv=None) -> int:
               a.repeats, a.warmup, sync)
     report(rows, f"camkernels {a.camera} k={a.k} r={a.radius} on {dev}", a.n, t)
     if dev.startswith("cuda"):
-        with wp.ScopedTimer("kernels", cuda_filter=wp.TIMING_ALL, synchronize=True, print=False) as st:
-            ck.render_points(Xd, cam, a.width, h, device=dev, as_numpy=False, **kw)
-        for r in st.timing_results:
-            print(f"    gpu {r.name:60s} {r.elapsed:8.3f} ms")
-        rows[-1]["gpu_breakdown_ms"] = {r.name: r.elapsed for r in st.timing_results}
+        gpu_breakdown(rows, lambda: ck.render_points(Xd, cam, a.width, h, device=dev, as_numpy=False, **kw))
         # the floor: reading the xyz once (a device-to-device copy of the same bytes)
         tmp = wp.empty_like(Xd)
         t = timed(lambda: wp.copy(tmp, Xd), a.repeats, a.warmup, sync)
