@@ -48,12 +48,20 @@ def camera(width: int, height: int) -> ck.Pinhole:
 
 
 def load_obj(path: str) -> tuple[np.ndarray, np.ndarray]:
-    import trimesh
-
-    m = trimesh.load(path, force="mesh", process=False)
-    V = np.asarray(m.vertices, dtype=np.float64)
+    """Vertices and triangles of a Wavefront OBJ (polygons fanned), centred and scaled into
+    [-1, 1]^3; materials and textures are ignored."""
+    V, F = [], []
+    with open(path) as fh:
+        for line in fh:
+            if line.startswith("v "):
+                V.append([float(x) for x in line.split()[1:4]])
+            elif line.startswith("f "):
+                idx = [int(tok.split("/")[0]) for tok in line.split()[1:]]
+                idx = [i - 1 if i > 0 else len(V) + i for i in idx]
+                F.extend([idx[0], idx[j], idx[j + 1]] for j in range(1, len(idx) - 1))
+    V = np.array(V, dtype=np.float64)
     V = (V - V.mean(0)) / np.abs(V - V.mean(0)).max()
-    return V, np.asarray(m.faces, dtype=np.int64)
+    return V, np.array(F, dtype=np.int64)
 
 
 def main(argv=None) -> int:
