@@ -3,6 +3,7 @@
 # bench/RESULTS.md), in three calls made back to back while the machine stays warm:
 #   1. carry .device/warp.part00 .device/warp-clang.so.xz:  cp .device/warp.part00 .device/warp-clang.so.xz /tmp/
 #   2. carry .device/warp.part01 .device/wheels .device/warpcache: bash bench/device_run.sh tests
+#      (or "all": the tests, then the two headline benchmarks, in one call)
 # (.device/warpcache: CUDA kernels precompiled here by `python bench/device_prep.py`)
 #   3. (nothing to carry):                                   bash bench/device_run.sh bench
 # Warp's CPU compiler is unpacked too, so the tests compare cpu and cuda:0 in one process.
@@ -23,12 +24,24 @@ python3 -m pip install -q --no-deps --no-build-isolation --no-index -e . > /dev/
 { nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
   python3 -c "import warp as wp; wp.config.log_level = wp.LOG_WARNING; wp.init(); print(wp.__version__, wp.get_devices(), 'cpu compiler:', wp.is_cpu_available())"
   date -u +%Y-%m-%dT%H:%MZ; } | tee -a "$OUT/gpu.txt"
-if [ "$what" = tests ]; then
+if [ "$what" = tests ] || [ "$what" = all ]; then
+  # the whole suite on cuda:0 (the cpu device ran it on the build machine), then the
+  # cross-device agreement tests with cpu and cuda:0 in one process
   t0=$(date +%s)
-  CAMKERNELS_EXAMPLES=${CAMKERNELS_EXAMPLES:-25} timeout 500 python3 -m pytest -q -p no:cacheprovider tests > "$OUT/tests.txt" 2>&1
-  echo "pytest rc=$? in $(( $(date +%s) - t0 )) s" | tee -a "$OUT/tests.txt"
-  grep -E "passed|failed|error" "$OUT/tests.txt" | tail -n 3
-  grep -E "^FAILED|^ERROR" "$OUT/tests.txt" | head -n 20
+  CAMKERNELS_DEVICES=cuda:0 CAMKERNELS_EXAMPLES=${CAMKERNELS_EXAMPLES:-25} timeout ${TEST_LIMIT:-330} \
+    python3 -m pytest -q -p no:cacheprovider tests > "$OUT/tests.txt" 2>&1
+  echo "pytest cuda:0 rc=$? in $(( $(date +%s) - t0 )) s" | tee -a "$OUT/tests.txt"
+  t0=$(date +%s)
+  CAMKERNELS_DEVICES=cpu,cuda:0 timeout 200 python3 -m pytest -q -p no:cacheprovider tests \
+    -k "agree or repeated or chunks" > "$OUT/tests_cross.txt" 2>&1
+  echo "pytest cpu+cuda:0 agreement rc=$? in $(( $(date +%s) - t0 )) s" | tee -a "$OUT/tests_cross.txt"
+  for f in tests tests_cross; do grep -E "passed|failed|error" "$OUT/$f.txt" | tail -n 2; grep -E "^FAILED|^ERROR" "$OUT/$f.txt" | head -n 15; done
+fi
+if [ "$what" = quick ] || [ "$what" = all ]; then
+  timeout 80 python3 bench/points.py --device cuda:0 --reference-max 0 --repeats 20 --n 100000000 \
+    --width 1920 --height 1080 --json "$OUT/points_1e8.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/points_gpu.txt"
+  timeout 80 python3 bench/mesh.py --device cuda:0 --repeats 20 --reference-max 0 --faces 1000000 \
+    --width 1920 --height 1080 --bvh sah --json "$OUT/mesh_1e6.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/mesh_gpu.txt"
 fi
 if [ "$what" = bench ]; then
   P="python3 bench/points.py --device cuda:0 --reference-max 0 --repeats 20"
