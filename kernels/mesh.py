@@ -72,6 +72,7 @@ def hom(H: wp.mat44d, X: wp.vec3d) -> wp.vec4d:
 
 @wp.func
 def xyw(x: wp.vec4d) -> wp.vec3d:
+    """The homogeneous image part (x, y, w) of a vertex image."""
     return wp.vec3d(x[0], x[1], x[2])
 
 
@@ -401,6 +402,7 @@ def hit_segment(O: wp.vec3d, D: wp.vec3d, X0: wp.vec3d, X1: wp.vec3d, cull: int)
 @wp.func
 def write_hit(i: int, best: wp.int64, bb: wp.vec3d, depth: wp.array(dtype=wp.float32),
               face: wp.array(dtype=wp.int64), bary: wp.array2d(dtype=wp.float32)):
+    """Write pixel i's owner (key ``best``, barycentrics ``bb``), or the empty values."""
     if best == EMPTY:
         depth[i] = wp.float32(wp.inf)
         face[i] = wp.int64(-1)
@@ -415,11 +417,13 @@ def write_hit(i: int, best: wp.int64, bb: wp.vec3d, depth: wp.array(dtype=wp.flo
 
 @wp.func
 def accept(s: wp.float64, lo: wp.float64, hi: wp.float64, near: wp.float64, far: wp.float64) -> bool:
+    """Depth s inside the model's open domain (lo, hi) and the closed clip range [near, far]."""
     return s > lo and s < hi and s >= near and s <= far
 
 
 @wp.func
 def hit_key(s: wp.float64, f: int) -> wp.int64:
+    """The ownership key of face f at depth s (EMPTY when the float32 depth overflows)."""
     d32 = wp.float32(s)
     if not finite(wp.float64(d32)):
         return EMPTY

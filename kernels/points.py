@@ -39,11 +39,13 @@ def _point_loader(dtype, dim):
     if dim == 3:
         @wp.func
         def load(points: wp.array2d(dtype=dtype), i: int) -> wp.vec4d:
+            """Point i as homogeneous float64 (X, Y, Z, 1)."""
             return wp.vec4d(wp.float64(points[i, 0]), wp.float64(points[i, 1]),
                             wp.float64(points[i, 2]), ONE)
     else:
         @wp.func
         def load(points: wp.array2d(dtype=dtype), i: int) -> wp.vec4d:
+            """2D point i as homogeneous float64 (X, Y, 0, 1)."""
             return wp.vec4d(wp.float64(points[i, 0]), wp.float64(points[i, 1]), ZERO, ONE)
     return load
 
@@ -55,6 +57,7 @@ def _make(kind: str, dtype):
 
     @wp.func
     def image(cam: Params, points: wp.array2d(dtype=dtype), i: int) -> wp.vec3d:
+        """(u, v, depth) of point i: the model's two stages."""
         return img_from_cam(cam, cam_from_world(cam, load(points, i)))
 
     @wp.kernel(enable_backward=False)
@@ -75,6 +78,7 @@ def _make(kind: str, dtype):
     def splat(points: wp.array2d(dtype=dtype), cam: Params, ci: int, i: int, width: int,
               height: int, k: int, radius: wp.float64, near: wp.float64, far: wp.float64,
               keys: wp.array(dtype=wp.int64)):
+        """Insert point i's key into the pixels it covers (clip, key, then pixel or disk)."""
         r = image(cam, points, i)
         u = r[0]
         v = r[1]
@@ -183,4 +187,5 @@ def merge(ad: wp.array(dtype=wp.float32), ai: wp.array(dtype=wp.int64),
 
 
 def empty_keys(n: int, device) -> wp.array:
+    """A key buffer of n empty slots."""
     return wp.full(n, int(np.iinfo(np.int64).max), dtype=wp.int64, device=device)

@@ -16,6 +16,7 @@ class Params:
 
 
 def params(camera) -> Params:
+    """The kernel parameters of a numpy camera of this kind."""
     p = Params()
     p.cam_from_world = mat44(camera.linear_stage())
     p.a11, p.a12, p.a22 = camera.K2[0, 0], camera.K2[0, 1], camera.K2[1, 1]

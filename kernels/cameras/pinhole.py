@@ -16,6 +16,7 @@ class Params:
 
 
 def params(camera) -> Params:
+    """The kernel parameters of a numpy camera of this kind."""
     p = Params()
     p.cam_from_world = mat44(camera.linear_stage())
     K = camera.pinhole.K if hasattr(camera, "pinhole") else camera.K

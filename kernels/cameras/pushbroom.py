@@ -11,6 +11,7 @@ class Params:
 
 
 def params(camera) -> Params:
+    """The kernel parameters of a numpy camera of this kind."""
     p = Params()
     p.cam_from_world = mat44(camera.linear_stage())
     return p
