@@ -32,7 +32,7 @@ if [ "$what" = tests ] || [ "$what" = all ]; then
     python3 -m pytest -q -p no:cacheprovider tests > "$OUT/tests.txt" 2>&1
   echo "pytest cuda:0 rc=$? in $(( $(date +%s) - t0 )) s" | tee -a "$OUT/tests.txt"
   t0=$(date +%s)
-  CAMKERNELS_DEVICES=cpu,cuda:0 timeout 200 python3 -m pytest -q -p no:cacheprovider tests \
+  CAMKERNELS_DEVICES=cpu,cuda:0 timeout ${CROSS_LIMIT:-200} python3 -m pytest -q -p no:cacheprovider tests \
     -k "agree or repeated or chunks" > "$OUT/tests_cross.txt" 2>&1
   echo "pytest cpu+cuda:0 agreement rc=$? in $(( $(date +%s) - t0 )) s" | tee -a "$OUT/tests_cross.txt"
   for f in tests tests_cross; do grep -E "passed|failed|error" "$OUT/$f.txt" | tail -n 2; grep -E "^FAILED|^ERROR" "$OUT/$f.txt" | head -n 15; done
