@@ -91,11 +91,6 @@ def n_rows(x: Any) -> int:
     return int(x.shape[0])
 
 
-def is_double(x: Any) -> bool:
-    wp = warp()
-    return x.dtype == np.float64 if isinstance(x, np.ndarray) else x.dtype == wp.float64
-
-
 def finish(a, shape: tuple[int, ...], as_numpy: bool):
     """A kernel output as a read-only numpy array (or a Warp array) of ``shape``."""
     if not as_numpy:

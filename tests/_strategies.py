@@ -1,5 +1,5 @@
 """Hypothesis strategies: random cameras of every model framing the unit ball around the origin,
-random clouds and meshes. Shared by the reference and kernel tests."""
+and the cloud scale each needs. Shared by the reference and kernel tests."""
 
 from __future__ import annotations
 
@@ -33,11 +33,6 @@ def rotation2(theta: float) -> np.ndarray:
 
 
 @st.composite
-def image_sizes(draw, max_side: int = 24):
-    return draw(st.integers(1, max_side)), draw(st.integers(1, max_side))
-
-
-@st.composite
 def cameras(draw, model: str, width: int, height: int):
     """A camera of ``model`` that sees the unit ball around the origin roughly filling a
     width x height image."""
@@ -67,7 +62,7 @@ def cameras(draw, model: str, width: int, height: int):
         return ck.ProjectiveCamera(lam * H @ A)
     pp = (cx, cy)
     if model == "Orthographic":
-        # one world unit per pixel: frame a ball of radius size/2 instead (tests scale clouds)
+        # one world unit per pixel: tests draw clouds scale_for(camera) times larger
         return ck.Orthographic(R, t, principal_point=pp)
     if model == "ScaledOrthographic":
         return ck.ScaledOrthographic(R, t, k, principal_point=pp)
@@ -98,13 +93,3 @@ def scale_for(camera) -> float:
     if isinstance(camera, ck.Orthographic):
         return 12.0
     return 1.0
-
-
-@st.composite
-def clouds(draw, dim: int = 3, max_n: int = 300, radius: float = 1.0):
-    n = draw(st.integers(0, max_n))
-    seed = draw(st.integers(0, 2**31 - 1))
-    rng = np.random.default_rng(seed)
-    X = rng.uniform(-radius, radius, (n, dim))
-    dtype = draw(st.sampled_from([np.float32, np.float64]))
-    return X.astype(dtype)
