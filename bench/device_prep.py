@@ -13,10 +13,11 @@ import warp as wp  # noqa: E402
 wp.config.log_level = wp.LOG_WARNING
 wp.init()
 
+import camkernels.kernels.keys as kk  # noqa: E402
 import camkernels.kernels.mesh as km  # noqa: E402
 import camkernels.kernels.points as kp  # noqa: E402
 
-for mod in (kp, km):
+for mod in (kp, km, kk):
     for path in wp.compile_aot_module(mod, arch=90, use_ptx=False):
         print(path)
 sys.exit(0)

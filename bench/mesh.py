@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 import camkernels as ck
-from camkernels import reference
+from camkernels import _cpu, reference
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
 from points import gpu_breakdown, report, timed  # noqa: E402  (bench/points.py's helpers)
@@ -88,6 +88,7 @@ def main(argv=None) -> int:
     cam = camera(a.width, a.height)
     info = {"device": wp.get_device(dev).name, "warp": wp.__version__, "python": sys.version.split()[0],
             "machine": platform.machine(), "date": time.strftime("%Y-%m-%d"), "argv": sys.argv[1:],
+            "cpu_threads": _cpu.threads() if dev.startswith("cpu") else None,
             "faces": len(F), "vertices": len(V)}
     print(info, flush=True)
     rows: list[dict] = []

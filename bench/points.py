@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 import camkernels as ck
-from camkernels import reference, scenes
+from camkernels import _cpu, reference, scenes
 
 
 def cloud(n: int, kind: str, seed: int = 0) -> np.ndarray:
@@ -104,7 +104,8 @@ def main(argv=None) -> int:
     h = None if cam.world_dim == 2 else a.height
     rows: list[dict] = []
     info = {"device": wp.get_device(dev).name, "warp": wp.__version__, "python": sys.version.split()[0],
-            "machine": platform.machine(), "date": time.strftime("%Y-%m-%d"), "argv": sys.argv[1:]}
+            "machine": platform.machine(), "date": time.strftime("%Y-%m-%d"), "argv": sys.argv[1:],
+            "cpu_threads": _cpu.threads() if dev.startswith("cpu") else None}
     print(info, flush=True)
 
     def sync():

@@ -4,11 +4,12 @@ or ray casting. Same arguments, results and semantics as ``camkernels.reference.
 from __future__ import annotations
 
 import time
+from functools import partial
 from typing import Any
 
 import numpy as np
 
-from . import _arrays, _checks, _render_args
+from . import _arrays, _checks, _cpu, _render_args
 from .cameras.base import Camera, apply_linear
 from .cameras.paraperspective import ParaPerspective
 from .reference.mesh import mesh_arrays
@@ -246,26 +247,48 @@ def _raster(mesh: DeviceMesh, cams, args, cull: bool, depth, face, bary) -> None
     m, H, W = len(cams), args.height, args.width
     nf = len(mesh.faces)
     rc = raster_cameras(cams, dev)
-    keys = wp.full(m * H * W, int(np.iinfo(np.int64).max), dtype=wp.int64, device=dev)
+    npix = m * H * W
+    keys = wp.full(npix, int(np.iinfo(np.int64).max), dtype=wp.int64, device=dev)
     if nf:
         bbox = wp.empty(m * nf, dtype=wp.vec4i, device=dev)
         tiles = wp.empty(m * nf, dtype=wp.int64, device=dev)
-        wp.launch(km.raster_setup, dim=(m, nf), inputs=[mesh.V, mesh.F, rc, W, H, args.near,
-                                                        args.far, int(cull), bbox, tiles], device=dev)
-        common = [mesh.V, mesh.F, rc, W, H, args.near, args.far, tiles]
-        # tile 0 of every face, then the other tiles of the faces that have more
-        wp.launch(km.raster, dim=m * nf, inputs=common + [tiles, bbox, 1, wp.int64(0), keys], device=dev)
+        _cpu.run([partial(wp.launch, km.raster_setup, dim=b - a,
+                          inputs=[mesh.V, mesh.F, rc, W, H, args.near, args.far, int(cull), a,
+                                  bbox, tiles], device=dev)
+                  for a, b in _cpu.ranges(m * nf, dev)], [km], dev)
         extra = wp.empty_like(tiles)
         wp.launch(km.extra_tiles, dim=m * nf, inputs=[tiles, extra], device=dev)
         offsets = wp.empty_like(tiles)
         wp.utils.array_scan(extra, offsets, inclusive=False)
         total = int(offsets[m * nf - 1:].numpy()[0] + extra[m * nf - 1:].numpy()[0])
-        step = 1 << 30
-        for u0 in range(0, total, step):
-            wp.launch(km.raster, dim=min(step, total - u0),
-                      inputs=common + [offsets, bbox, 0, wp.int64(u0), keys], device=dev)
-    wp.launch(km.raster_resolve, dim=m * H * W, inputs=[mesh.V, mesh.F, rc, W, H, keys, depth,
-                                                        face, bary], device=dev)
+        common = [mesh.V, mesh.F, rc, W, H, args.near, args.far, tiles]
+        # on the CPU each thread rasterizes a share of the faces and of the extra tiles into its
+        # own key buffer (worth it once a share has a face per 8 pixels); merged by min
+        n = len(_cpu.ranges(m * nf, dev, min_work=max(_cpu.MIN_WORK, npix // 8),
+                            most=1 + (1 << 30) // (8 * npix)))
+        bufs = [keys] + [wp.full(npix, int(np.iinfo(np.int64).max), dtype=wp.int64, device=dev)
+                         for _ in range(n - 1)]
+
+        def share(faces_range, units_range, buf):
+            # tile 0 of its faces, then its part of the other tiles of the faces that have more
+            a, b = faces_range
+            if b > a:
+                wp.launch(km.raster, dim=b - a, inputs=common + [tiles, bbox, 1, wp.int64(a), buf],
+                          device=dev)
+            step = 1 << 30
+            for u0 in range(units_range[0], units_range[1], step):
+                wp.launch(km.raster, dim=min(step, units_range[1] - u0),
+                          inputs=common + [offsets, bbox, 0, wp.int64(u0), buf], device=dev)
+
+        _cpu.run([partial(share, fr, ur, buf) for fr, ur, buf in
+                  zip(_cpu.split(m * nf, n), _cpu.split(total, n) + [(0, 0)] * n, bufs)], [km], dev)
+        if n > 1:
+            from .points import _merge_keys
+
+            _merge_keys(bufs, 1, None, dev)
+    _cpu.run([partial(wp.launch, km.raster_resolve, dim=b - a,
+                      inputs=[mesh.V, mesh.F, rc, W, H, a, keys, depth, face, bary], device=dev)
+              for a, b in _cpu.ranges(npix, dev)], [km], dev)
 
 
 def _ray_params(cams, device: str):
@@ -306,10 +329,12 @@ def _raycast(mesh: DeviceMesh, cams, args, cull, empty_mesh, depth, face, bary) 
     which, params = _ray_params(cams, dev)
     lo, hi = cams[0].depth_domain
     box = _ray_box(mesh)
-    wp.launch(km.RAYCAST[which], dim=m * H * W,
-              inputs=[mesh.V, mesh.F, items, wp.uint64(bvh_id), params,
-                      wp.array(spans, dtype=wp.float64, device=dev), box[0], box[1], W, H,
-                      args.near, args.far, lo, hi, int(cull), depth, face, bary], device=dev)
+    span_arr = wp.array(spans, dtype=wp.float64, device=dev)
+    _cpu.run([partial(wp.launch, km.RAYCAST[which], dim=b - a,
+                      inputs=[mesh.V, mesh.F, items, wp.uint64(bvh_id), params, span_arr, box[0],
+                              box[1], W, H, args.near, args.far, lo, hi, int(cull), a, depth,
+                              face, bary], device=dev)
+              for a, b in _cpu.ranges(m * H * W, dev, min_work=_cpu.MIN_WORK // 8)], [km], dev)
 
 
 def _ray_box(mesh: DeviceMesh):
@@ -342,9 +367,11 @@ def _curvecast(mesh: DeviceMesh, cam: ParaPerspective, args, cull, empty_mesh, d
         bvh, items, _ = mesh.build(Vc)
         bvh_id = bvh.id
     Vd = wp.array(Vc, dtype=wp.float64, device=dev)
-    wp.launch(km.curvecast, dim=H * W,
-              inputs=[Vd, mesh.F, items, wp.uint64(bvh_id), kpara.params(cam),
-                      wp.array(span, dtype=wp.float64, device=dev), float(np.abs(Vc).max(initial=0.0)),
-                      CURVE_PIECES, W, H, args.near,
-                      args.far, int(cull), depth, face, bary], device=dev)
+    span_arr = wp.array(span, dtype=wp.float64, device=dev)
+    extent = float(np.abs(Vc).max(initial=0.0))
+    _cpu.run([partial(wp.launch, km.curvecast, dim=b - a,
+                      inputs=[Vd, mesh.F, items, wp.uint64(bvh_id), kpara.params(cam), span_arr,
+                              extent, CURVE_PIECES, W, H, args.near, args.far, int(cull), a,
+                              depth, face, bary], device=dev)
+              for a, b in _cpu.ranges(H * W, dev, min_work=_cpu.MIN_WORK // 8)], [km], dev)
     wp.synchronize_device(dev)  # the camera-frame BVH is freed on return

@@ -10,7 +10,9 @@ from typing import Any
 
 import numpy as np
 
-from . import _arrays, _checks, _render_args
+from functools import partial
+
+from . import _arrays, _checks, _cpu, _render_args
 from .results import PointBuffers, Projection
 
 #: Largest number of points one launch takes (the key's index word and Warp's launch size).
@@ -22,6 +24,27 @@ def _kernels():
     from .kernels import points as kp
 
     return kc, kp
+
+
+def _merge_keys(bufs, k: int, spare, device: str):
+    """Merge key buffers (sorted k-lists per pixel) into ``bufs[0]``; ``spare`` is scratch for
+    k > 1 (elementwise min, k = 1, runs in place)."""
+    wp = _arrays.warp()
+    from .kernels import keys as kk
+
+    if k == 1 and str(device).startswith("cpu"):
+        out = bufs[0].numpy()  # shared with the Warp array: numpy's min is the faster loop
+        for b in bufs[1:]:
+            np.minimum(out, b.numpy(), out=out)
+        return
+    cur = bufs[0]
+    for b in bufs[1:]:
+        out = cur if k == 1 else spare
+        wp.launch(kk.merge_keys, dim=cur.shape[0] // k, inputs=[cur, b, k, out], device=device)
+        if out is not cur:
+            cur, spare = out, cur
+    if cur is not bufs[0]:
+        wp.copy(bufs[0], cur)
 
 
 def _camera_array(cams, device: str, kind: str | None = None):
@@ -71,9 +94,14 @@ def project_points(points: Any, camera: Any, *, near: float | None = None,
     cam_arr = _camera_array(cams, dev)
     chunk = max(1, MAX_CHUNK // m)
     for start in range(0, n, chunk):
-        arr = _arrays.rows(pts, start, min(n, start + chunk), dev)
-        wp.launch(kp.PROJECT[cams[0].kind, arr.dtype], dim=(m, arr.shape[0]),
-                  inputs=[arr, cam_arr, lo, hi, start, uv, depth, valid], device=dev)
+        stop = min(n, start + chunk)
+        tasks = []
+        for a, b in _cpu.ranges(stop - start, dev, min_work=max(1, _cpu.MIN_WORK // m)):
+            arr = _arrays.rows(pts, start + a, start + b, dev)
+            tasks.append(partial(wp.launch, kp.PROJECT[cams[0].kind, arr.dtype], dim=(m, b - a),
+                                 inputs=[arr, cam_arr, lo, hi, start + a, uv, depth, valid],
+                                 device=dev))
+        _cpu.run(tasks, [kp], dev)
     lead = (m,) if batched else ()
     return Projection(uv=_arrays.finish(uv, lead + ((n,) if line else (n, 2)), as_numpy),
                       depth=_arrays.finish(depth, lead + (n,), as_numpy),
@@ -132,14 +160,28 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
     if n == 0:
         wp.launch(kp.resolve, dim=slots, inputs=[keys, wp.int64(0), depth, index], device=dev)
     tmp = None
+    bufs = [keys]
+    spare = None
     for start in range(0, n, chunk):
         stop = min(n, start + chunk)
         arr = _arrays.rows(pts, start, stop, dev)
+        # on the CPU, ranges of the launch run on all cores, each into its own key buffer
+        # (worth it once each range has about a point per slot; at most 1 GiB of extra keys)
+        parts = _cpu.ranges(m * (stop - start), dev, min_work=max(_cpu.MIN_WORK, slots),
+                            most=1 + (1 << 30) // (8 * slots))
+        while len(bufs) < len(parts):
+            bufs.append(kp.empty_keys(slots, dev))
         if start > 0:
-            keys.fill_(int(np.iinfo(np.int64).max))
-        wp.launch(kp.RENDER[args.cameras[0].kind, arr.dtype], dim=m * (stop - start),
-                  inputs=[arr, cam0, cams, args.width, args.height, args.k, args.radius,
-                          args.near, args.far, keys], device=dev)
+            for b in bufs:
+                b.fill_(int(np.iinfo(np.int64).max))
+        if len(parts) > 1 and args.k > 1 and spare is None:
+            spare = wp.empty_like(keys)
+        kern = kp.RENDER[args.cameras[0].kind, arr.dtype]
+        _cpu.run([partial(wp.launch, kern, dim=b - a,
+                          inputs=[arr, cam0, cams, args.width, args.height, args.k, args.radius,
+                                  args.near, args.far, a, buf], device=dev)
+                  for (a, b), buf in zip(parts, bufs)], [kp], dev)
+        _merge_keys(bufs[:len(parts)], args.k, spare, dev)
         if start == 0:
             wp.launch(kp.resolve, dim=slots, inputs=[keys, wp.int64(0), depth, index], device=dev)
             continue

@@ -51,3 +51,20 @@ def key_depth(key: wp.int64) -> wp.float32:
 def key_index(key: wp.int64) -> wp.int64:
     """The launch-local index of a key."""
     return key & _LOW
+
+
+@wp.kernel(enable_backward=False)
+def merge_keys(a: wp.array(dtype=wp.int64), b: wp.array(dtype=wp.int64), k: int,
+               out: wp.array(dtype=wp.int64)):
+    """Per pixel, the k smallest of two sorted k-lists of keys (k = 1: elementwise min)."""
+    base = wp.tid() * k
+    x = int(0)
+    y = int(0)
+    for j in range(k):
+        # x + y == j < k, so both lists still have an entry
+        if a[base + x] <= b[base + y]:
+            out[base + j] = a[base + x]
+            x += 1
+        else:
+            out[base + j] = b[base + y]
+            y += 1

@@ -142,12 +142,13 @@ def faces_forward(cam: RasterCam, X0: wp.vec3d, X1: wp.vec3d, X2: wp.vec3d) -> b
 @wp.kernel(enable_backward=False)
 def raster_setup(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
                  cams: wp.array(dtype=RasterCam), width: int, height: int, near: wp.float64,
-                 far: wp.float64, cull: int, bbox: wp.array(dtype=wp.vec4i),
+                 far: wp.float64, cull: int, t0: int, bbox: wp.array(dtype=wp.vec4i),
                  tiles: wp.array(dtype=wp.int64)):
-    """Per (camera, face): the pixel box to test and its number of TILE x TILE tiles."""
-    ci, f = wp.tid()
+    """Per (camera, face) t0 + thread: the pixel box to test and its number of tiles."""
+    idx = wp.tid() + t0
     nf = F.shape[0]
-    idx = ci * nf + f
+    ci = idx / nf
+    f = idx - ci * nf
     tiles[idx] = wp.int64(0)
     cam = cams[ci]
     X0 = vertex(V, F[f, 0])
@@ -205,10 +206,10 @@ def raster(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
            bbox: wp.array(dtype=wp.vec4i), first: int, unit0: wp.int64,
            keys: wp.array(dtype=wp.int64)):
     """One tile of one face: atomic_min of (depth32, face) into every pixel it covers. With
-    ``first`` thread i takes tile 0 of (camera, face) i; otherwise unit0 + i is one of the
-    remaining tiles, found by a binary search in ``offsets`` (the exclusive scan of the
+    ``first`` thread i takes tile 0 of (camera, face) unit0 + i; otherwise unit0 + i is one of
+    the remaining tiles, found by a binary search in ``offsets`` (the exclusive scan of the
     per-face tile counts minus one), so the common one-tile face needs no search."""
-    lo = wp.tid()
+    lo = int(unit0) + wp.tid()
     t = int(0)
     if first != 0:
         if tiles[lo] == wp.int64(0):
@@ -266,11 +267,11 @@ def extra_tiles(tiles: wp.array(dtype=wp.int64), extra: wp.array(dtype=wp.int64)
 
 @wp.kernel(enable_backward=False)
 def raster_resolve(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
-                   cams: wp.array(dtype=RasterCam), width: int, height: int,
+                   cams: wp.array(dtype=RasterCam), width: int, height: int, t0: int,
                    keys: wp.array(dtype=wp.int64), depth: wp.array(dtype=wp.float32),
                    face: wp.array(dtype=wp.int64), bary: wp.array2d(dtype=wp.float32)):
-    """Decode each pixel's key; recompute the owner's barycentrics with the raster formula."""
-    i = wp.tid()
+    """Decode pixel t0 + thread's key; recompute the owner's barycentrics (raster formula)."""
+    i = wp.tid() + t0
     key = keys[i]
     if key == EMPTY:
         depth[i] = wp.float32(wp.inf)
@@ -438,11 +439,11 @@ def _make_raycast(ray, Params):
                 items: wp.array(dtype=wp.int32), bvh: wp.uint64, cams: wp.array(dtype=Params),
                 span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d, box_hi: wp.vec3d,
                 width: int, height: int, near: wp.float64,
-                far: wp.float64, lo: wp.float64, hi: wp.float64, cull: int,
+                far: wp.float64, lo: wp.float64, hi: wp.float64, cull: int, t0: int,
                 depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
                 bary: wp.array2d(dtype=wp.float32)):
-        """One ray per pixel centre; the nearest (depth32, face) among exact float64 hits."""
-        i = wp.tid()
+        """One ray per pixel centre (pixel t0 + thread); the nearest exact float64 hit's key."""
+        i = wp.tid() + t0
         hw = height * width
         ci = i / hw
         pix = i - ci * hw
@@ -550,12 +551,13 @@ def hit_curve(aa: wp.float64, bb: wp.float64, zb: wp.float64, X0: wp.vec3d, X1: 
 def curvecast(Vc: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
               items: wp.array(dtype=wp.int32), bvh: wp.uint64, cam: kpara.Params,
               span: wp.array2d(dtype=wp.float64), extent: wp.float64, pieces: int, width: int, height: int,
-              near: wp.float64, far: wp.float64, cull: int, depth: wp.array(dtype=wp.float32),
-              face: wp.array(dtype=wp.int64), bary: wp.array2d(dtype=wp.float32)):
+              near: wp.float64, far: wp.float64, cull: int, t0: int,
+              depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
+              bary: wp.array2d(dtype=wp.float32)):
     """Para-perspective: walk the pixel's preimage curve in depth pieces, near to far; each
     piece's box (the curve is monotone in camera coordinates) gathers candidate faces from the
     camera-frame BVH, tested exactly; stop once a hit lies before the piece's end."""
-    i = wp.tid()
+    i = wp.tid() + t0
     row = i / width
     col = i - row * width
     u = wp.float64(col) + wp.float64(0.5)

@@ -118,10 +118,10 @@ def _make(kind: str, dtype):
     @wp.kernel(enable_backward=False)
     def render(points: wp.array2d(dtype=dtype), cam0: Params, cams: wp.array(dtype=Params),
                width: int, height: int, k: int, radius: wp.float64, near: wp.float64,
-               far: wp.float64, keys: wp.array(dtype=wp.int64)):
-        """Insert every drawable point's key into the pixels it covers; thread t is point
-        t % N of camera t // N (a single camera comes by value, ``cams`` then being empty)."""
-        t = wp.tid()
+               far: wp.float64, t0: int, keys: wp.array(dtype=wp.int64)):
+        """Insert every drawable point's key into the pixels it covers; thread t (from t0) is
+        point t % N of camera t // N (a single camera comes by value, ``cams`` then empty)."""
+        t = wp.tid() + t0
         if cams.shape[0] == 0:
             splat(points, cam0, 0, t, width, height, k, radius, near, far, keys)
         else:

@@ -142,7 +142,7 @@ def test_no_write_outside_the_buffers(device):
             pts = wp.array(X, dtype=wp.float64, device=device)
             wp.launch(kp.RENDER["pinhole", wp.float64], dim=len(X),
                       inputs=[pts, kc.pinhole.params(cam), cams, W, H, k, radius, -np.inf, np.inf,
-                              keys], device=device)
+                              0, keys], device=device)
             b = big.numpy()
             assert (b[:pad] == 12345).all() and (b[pad + n_slots:] == 12345).all()
             assert (b[pad:pad + n_slots] != 12345).all()

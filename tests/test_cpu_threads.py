@@ -1,0 +1,115 @@
+"""CPU launches split over threads (``camkernels._cpu``): the buffers are bit-identical to one
+thread's, for every kind of kernel that is split (point keys, raster keys, per-pixel casters,
+bulk projection), and the split really happens in these tests."""
+
+import numpy as np
+import pytest
+
+import camkernels as ck
+from camkernels import _cpu, reference
+
+from _impls import DEVICES
+
+pytestmark = pytest.mark.skipif("cpu" not in DEVICES, reason="Warp's CPU compiler is not available")
+
+W, H = 24, 18
+
+
+@pytest.fixture
+def splits(monkeypatch):
+    """Run under 3 CPU threads with no minimum work per thread; count the concurrent tasks."""
+    seen = []
+    run = _cpu.run
+
+    def counting(tasks, modules=(), device="cpu"):
+        seen.append(len(tasks))
+        return run(tasks, modules, device)
+
+    monkeypatch.setattr(_cpu, "MIN_WORK", 1)
+    monkeypatch.setattr(_cpu, "run", counting)
+    monkeypatch.setenv("CAMKERNELS_CPU_THREADS", "3")
+    return seen
+
+
+def one_thread(monkeypatch, fn):
+    monkeypatch.setenv("CAMKERNELS_CPU_THREADS", "1")
+    try:
+        return fn()
+    finally:
+        monkeypatch.setenv("CAMKERNELS_CPU_THREADS", "3")
+
+
+def assert_identical(a, b):
+    for name in a.__dataclass_fields__:
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.dtype == y.dtype and x.shape == y.shape, name
+        assert x.tobytes() == y.tobytes(), name
+
+
+@pytest.mark.parametrize("model,k,radius", [("Pinhole", 1, 0.0), ("Pinhole", 4, 1.5),
+                                            ("AffineCamera", 3, 0.0), ("LineCamera", 2, 0.7)])
+def test_points_split_over_threads_equal_one_thread(splits, monkeypatch, model, k, radius):
+    cam = ck.scenes.default_cameras(W, H)[model]
+    if cam.world_dim == 2:
+        X, h = ck.scenes.default_points_2d(6000), None
+    else:
+        X, h = ck.scenes.default_points(6000), H
+    X = np.vstack([X, X[:700]])  # exact duplicates in other threads' ranges: the tie rule
+    X[5] = np.nan
+    got = ck.render_points(X, cam, W, h, k=k, radius=radius, device="cpu")
+    assert max(splits) == 3
+    want = one_thread(monkeypatch, lambda: ck.render_points(X, cam, W, h, k=k, radius=radius,
+                                                            device="cpu"))
+    assert_identical(got, want)
+    ref = reference.render_points(X, cam, W, h, k=k, radius=radius)
+    ok = ~reference.ambiguous_points(X, cam, W, h, k=k, radius=radius)
+    np.testing.assert_array_equal(got.index[ok], ref.index[ok])
+
+
+def test_point_chunks_and_batches_split_over_threads(splits, monkeypatch):
+    cams = ck.scenes.default_cameras(W, H)
+    batch = [cams["Pinhole"], cams["ProjectiveCamera"]]
+    X = ck.scenes.default_points(8000)
+    got = ck.render_points(X, batch, W, H, k=2, chunk_size=3000, device="cpu")
+    assert max(splits) == 3
+    want = one_thread(monkeypatch, lambda: ck.render_points(X, batch, W, H, k=2, device="cpu"))
+    assert_identical(got, want)
+
+
+def test_project_points_split_over_threads(splits, monkeypatch):
+    cam = ck.scenes.default_cameras(W, H)["LinearPushbroom"]
+    X = ck.scenes.default_points(1000)
+    got = ck.project_points(X, cam, device="cpu")
+    assert max(splits) == 3
+    want = one_thread(monkeypatch, lambda: ck.project_points(X, cam, device="cpu"))
+    assert_identical(got, want)
+
+
+@pytest.mark.parametrize("model,method", [("Pinhole", "raster"), ("Pinhole", "raycast"),
+                                          ("ProjectiveCamera(at infinity)", "raster"),
+                                          ("LinearPushbroom", "raycast"),
+                                          ("ParaPerspective", "raycast")])
+def test_mesh_split_over_threads_equal_one_thread(splits, monkeypatch, model, method):
+    cam = ck.scenes.default_cameras(W, H)[model]
+    V, F = ck.scenes.default_mesh()
+    got = ck.render_mesh(V, F, cam, W, H, method=method, device="cpu")
+    assert max(splits) == 3
+    want = one_thread(monkeypatch, lambda: ck.render_mesh(V, F, cam, W, H, method=method,
+                                                          device="cpu"))
+    assert_identical(got, want)
+    assert (got.face >= 0).sum() > 20
+
+
+def test_thread_count_from_the_environment(monkeypatch):
+    monkeypatch.setenv("CAMKERNELS_CPU_THREADS", "5")
+    assert _cpu.threads() == 5
+    assert _cpu.ranges(10, "cuda:0") == [(0, 10)]
+    monkeypatch.setattr(_cpu, "MIN_WORK", 1)
+    r = _cpu.ranges(12, "cpu")
+    assert len(r) == 5 and r[0][0] == 0 and r[-1][1] == 12
+    assert all(a < b and b == c for (a, b), (c, _) in zip(r, r[1:] + [(r[-1][1], 0)]))
+    assert _cpu.ranges(0, "cpu") == [(0, 0)]
+    for bad in ("0", "-2", "two"):
+        monkeypatch.setenv("CAMKERNELS_CPU_THREADS", bad)
+        with pytest.raises(ValueError, match="CAMKERNELS_CPU_THREADS"):
+            _cpu.threads()
