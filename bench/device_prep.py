@@ -1,5 +1,6 @@
 """Before a GPU visit: compile the Warp modules for Hopper (sm_90, CUBIN) into .device/warpcache so
-the lent machine finds them in its kernel cache instead of compiling (device time is scarce).
+the lent machine finds them in its kernel cache instead of compiling (device time is scarce); the
+CPU modules too.
 Run from the repository root after the last kernel change: python bench/device_prep.py"""
 
 import os
@@ -20,4 +21,6 @@ import camkernels.kernels.points as kp  # noqa: E402
 for mod in (kp, km, kk):
     for path in wp.compile_aot_module(mod, arch=90, use_ptx=False):
         print(path)
+    # and for the CPU (x86-64 there as here), so the cpu/cuda agreement tests start at once
+    wp.load_module(mod, device="cpu")
 sys.exit(0)

@@ -3,11 +3,12 @@
 # bench/RESULTS.md), in three calls made back to back while the machine stays warm:
 #   1. carry .device/warp.part00 .device/warp-clang.so.xz:  cp .device/warp.part00 .device/warp-clang.so.xz /tmp/
 #   2. carry .device/warp.part01 .device/wheels .device/warpcache: bash bench/device_run.sh tests
-#      (or "all": the tests, then the two headline benchmarks, in one call)
+#      (or "all": the tests, then the two headline benchmarks and bench/points_probe.py, in one call)
 # (.device/warpcache: CUDA kernels precompiled here by `python bench/device_prep.py`)
 #   3. (nothing to carry):                                   bash bench/device_run.sh bench
 # Warp's CPU compiler is unpacked too, so the tests compare cpu and cuda:0 in one process.
 set -uo pipefail
+export PYTHONUNBUFFERED=1
 what=${1:-tests}
 OUT=${OUT:-/tmp/out}
 mkdir -p "$OUT"
@@ -42,6 +43,8 @@ if [ "$what" = quick ] || [ "$what" = all ]; then
     --width 1920 --height 1080 --json "$OUT/points_1e8.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/points_gpu.txt"
   timeout 80 python3 bench/mesh.py --device cuda:0 --repeats 20 --reference-max 0 --faces 1000000 \
     --width 1920 --height 1080 --bvh sah --json "$OUT/mesh_1e6.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/mesh_gpu.txt"
+  timeout 90 python3 bench/points_probe.py --device cuda:0 --n 100000000 --width 1920 --height 1080 \
+    --json "$OUT/probe_1e8.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/probe_gpu.txt"
 fi
 if [ "$what" = bench ]; then
   P="python3 bench/points.py --device cuda:0 --reference-max 0 --repeats 20"

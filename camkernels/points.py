@@ -26,6 +26,15 @@ def _kernels():
     return kc, kp
 
 
+def _resolve(keys, offset: int, depth, index, device: str) -> None:
+    """Decode a key buffer into depth and global index (split over the CPU's threads)."""
+    wp = _arrays.warp()
+    _, kp = _kernels()
+    _cpu.run([partial(wp.launch, kp.resolve, dim=b - a,
+                      inputs=[keys, wp.int64(offset), a, depth, index], device=device)
+              for a, b in _cpu.ranges(keys.shape[0], device)], [kp], device)
+
+
 def _merge_keys(bufs, k: int, spare, device: str):
     """Merge key buffers (sorted k-lists per pixel) into ``bufs[0]``; ``spare`` is scratch for
     k > 1 (elementwise min, k = 1, runs in place)."""
@@ -158,7 +167,7 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
     depth = wp.empty(slots, dtype=wp.float32, device=dev)
     index = wp.empty(slots, dtype=wp.int64, device=dev)
     if n == 0:
-        wp.launch(kp.resolve, dim=slots, inputs=[keys, wp.int64(0), depth, index], device=dev)
+        _resolve(keys, 0, depth, index, dev)
     tmp = None
     bufs = [keys]
     spare = None
@@ -183,13 +192,13 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
                   for (a, b), buf in zip(parts, bufs)], [kp], dev)
         _merge_keys(bufs[:len(parts)], args.k, spare, dev)
         if start == 0:
-            wp.launch(kp.resolve, dim=slots, inputs=[keys, wp.int64(0), depth, index], device=dev)
+            _resolve(keys, 0, depth, index, dev)
             continue
         if tmp is None:
             tmp = (wp.empty_like(depth), wp.empty_like(index), wp.empty_like(depth),
                    wp.empty_like(index))
         cd, ci, od, oi = tmp
-        wp.launch(kp.resolve, dim=slots, inputs=[keys, wp.int64(start), cd, ci], device=dev)
+        _resolve(keys, start, cd, ci, dev)
         wp.launch(kp.merge, dim=slots // args.k, inputs=[depth, index, cd, ci, args.k, od, oi],
                   device=dev)
         depth, index, tmp = od, oi, (cd, ci, depth, index)

@@ -140,10 +140,10 @@ for _kind in KINDS:
 
 
 @wp.kernel(enable_backward=False)
-def resolve(keys: wp.array(dtype=wp.int64), offset: wp.int64, depth: wp.array(dtype=wp.float32),
-            index: wp.array(dtype=wp.int64)):
-    """Keys to (depth, global index); +inf / -1 where empty."""
-    i = wp.tid()
+def resolve(keys: wp.array(dtype=wp.int64), offset: wp.int64, t0: int,
+            depth: wp.array(dtype=wp.float32), index: wp.array(dtype=wp.int64)):
+    """Keys to (depth, global index) from slot t0 + thread; +inf / -1 where empty."""
+    i = wp.tid() + t0
     key = keys[i]
     if key == EMPTY:
         depth[i] = wp.float32(wp.inf)

@@ -1,0 +1,182 @@
+"""Where the GPU time of a point render goes: camkernels' render beside stripped-down kernels on the
+same points, so the gap to the memory floor can be attributed (reading, projecting in float64 vs
+float32, the early depth test, the atomics, the resolve).
+
+    python bench/points_probe.py --device cuda:0 --n 100000000 --width 1920 --height 1080
+
+Kernels (all 1D over the points, pinhole, keys in one int64 buffer, no resolve unless named):
+  read       sum of x + y + z per thread into one float (the read floor with this access pattern)
+  project64  float64 projection as camkernels does it, count the points in view (no key buffer)
+  project32  the same in float32
+  key32      float32 projection, early depth test, atomic_min of the packed key
+  key64      float64 projection, early depth test, atomic_min of the packed key
+Results are printed (median of --repeats); --json writes them. Not a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+import warp as wp
+
+sys.path.insert(0, __file__.rsplit("/", 1)[0])
+from points import cloud, report, timed  # noqa: E402
+
+import camkernels as ck  # noqa: E402
+from camkernels import scenes  # noqa: E402
+
+wp.set_module_options({"fuse_fp": False})
+
+
+@wp.func
+def key_of(z: wp.float32, i: int) -> wp.int64:
+    """Packed (depth32, index) key of a positive depth."""
+    return wp.int64(wp.cast(z, wp.int32)) * wp.int64(0x100000000) + wp.int64(i)
+
+
+@wp.kernel(enable_backward=False)
+def read(p: wp.array2d(dtype=wp.float32), out: wp.array(dtype=wp.float32)):
+    """Read the point; keep the compiler from dropping the load."""
+    i = wp.tid()
+    s = p[i, 0] + p[i, 1] + p[i, 2]
+    if s == wp.float32(12345.678):
+        out[0] = s
+
+
+@wp.kernel(enable_backward=False)
+def project64(p: wp.array2d(dtype=wp.float32), M: wp.mat44d, f: wp.vec4d, w: int, h: int,
+              count: wp.array(dtype=wp.int32)):
+    """float64 projection; count in-view points (one atomic per 1024 points at most)."""
+    i = wp.tid()
+    c = M * wp.vec4d(wp.float64(p[i, 0]), wp.float64(p[i, 1]), wp.float64(p[i, 2]), wp.float64(1.0))
+    z = c[2]
+    if z > wp.float64(0.0):
+        iz = wp.float64(1.0) / z
+        u = f[0] * (c[0] * iz) + f[2]
+        v = f[1] * (c[1] * iz) + f[3]
+        if u >= wp.float64(0.0) and u < wp.float64(w) and v >= wp.float64(0.0) and v < wp.float64(h):
+            if (int(u) + int(v) * w) == -7:
+                count[0] = 1
+
+
+@wp.kernel(enable_backward=False)
+def project32(p: wp.array2d(dtype=wp.float32), M: wp.mat44f, f: wp.vec4f, w: int, h: int,
+              count: wp.array(dtype=wp.int32)):
+    """float32 twin of project64."""
+    i = wp.tid()
+    c = M * wp.vec4f(p[i, 0], p[i, 1], p[i, 2], wp.float32(1.0))
+    z = c[2]
+    if z > wp.float32(0.0):
+        iz = wp.float32(1.0) / z
+        u = f[0] * (c[0] * iz) + f[2]
+        v = f[1] * (c[1] * iz) + f[3]
+        if u >= wp.float32(0.0) and u < wp.float32(w) and v >= wp.float32(0.0) and v < wp.float32(h):
+            if (int(u) + int(v) * w) == -7:
+                count[0] = 1
+
+
+@wp.kernel(enable_backward=False)
+def key32(p: wp.array2d(dtype=wp.float32), M: wp.mat44f, f: wp.vec4f, w: int, h: int,
+          keys: wp.array(dtype=wp.int64)):
+    """float32 projection, early depth test, atomic_min."""
+    i = wp.tid()
+    c = M * wp.vec4f(p[i, 0], p[i, 1], p[i, 2], wp.float32(1.0))
+    z = c[2]
+    if z > wp.float32(0.0):
+        iz = wp.float32(1.0) / z
+        u = f[0] * (c[0] * iz) + f[2]
+        v = f[1] * (c[1] * iz) + f[3]
+        if u >= wp.float32(0.0) and u < wp.float32(w) and v >= wp.float32(0.0) and v < wp.float32(h):
+            pix = int(v) * w + int(u)
+            k = key_of(z, i)
+            if k < keys[pix]:
+                wp.atomic_min(keys, pix, k)
+
+
+@wp.kernel(enable_backward=False)
+def key64(p: wp.array2d(dtype=wp.float32), M: wp.mat44d, f: wp.vec4d, w: int, h: int,
+          keys: wp.array(dtype=wp.int64)):
+    """float64 projection, early depth test, atomic_min."""
+    i = wp.tid()
+    c = M * wp.vec4d(wp.float64(p[i, 0]), wp.float64(p[i, 1]), wp.float64(p[i, 2]), wp.float64(1.0))
+    z = c[2]
+    if z > wp.float64(0.0):
+        iz = wp.float64(1.0) / z
+        u = f[0] * (c[0] * iz) + f[2]
+        v = f[1] * (c[1] * iz) + f[3]
+        if u >= wp.float64(0.0) and u < wp.float64(w) and v >= wp.float64(0.0) and v < wp.float64(h):
+            pix = int(v) * w + int(u)
+            k = key_of(wp.float32(z), i)
+            if k < keys[pix]:
+                wp.atomic_min(keys, pix, k)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--device", default="cuda:0")
+    ap.add_argument("--n", type=int, default=100_000_000)
+    ap.add_argument("--width", type=int, default=1920)
+    ap.add_argument("--height", type=int, default=1080)
+    ap.add_argument("--cloud", default="uniform", choices=["uniform", "scene"])
+    ap.add_argument("--repeats", type=int, default=20)
+    ap.add_argument("--warmup", type=int, default=3)
+    ap.add_argument("--json")
+    a = ap.parse_args(argv)
+    wp.config.log_level = wp.LOG_WARNING
+    wp.init()
+    dev = str(wp.get_device(a.device))
+    cam = scenes.default_cameras(a.width, a.height)["Pinhole"]
+    X = cloud(a.n, a.cloud)
+    Xd = wp.array(X, dtype=wp.float32, device=dev)
+    M = np.eye(4)
+    M[:3] = cam.linear_stage()
+    K = cam.K
+    f = np.array([K[0, 0], K[1, 1], K[0, 2], K[1, 2]])
+    W, H = a.width, a.height
+    keys = wp.empty(W * H, dtype=wp.int64, device=dev)
+    flt = wp.zeros(1, dtype=wp.float32, device=dev)
+    cnt = wp.zeros(1, dtype=wp.int32, device=dev)
+    big = int(np.iinfo(np.int64).max)
+    rows: list[dict] = []
+    print({"device": wp.get_device(dev).name, "warp": wp.__version__, "argv": sys.argv[1:]}, flush=True)
+
+    def sync():
+        wp.synchronize_device(dev)
+
+    def launch(kern, *inputs):
+        return lambda: wp.launch(kern, dim=a.n, inputs=[Xd, *inputs], device=dev)
+
+    def with_fill(run):
+        def go():
+            keys.fill_(big)
+            run()
+        return go
+
+    M64, f64 = wp.mat44d(M), wp.vec4d(f)
+    M32, f32 = wp.mat44f(M.astype(np.float32)), wp.vec4f(f.astype(np.float32))
+    cases = [
+        ("read (x+y+z)", launch(read, flt)),
+        ("project64 (no keys)", launch(project64, M64, f64, W, H, cnt)),
+        ("project32 (no keys)", launch(project32, M32, f32, W, H, cnt)),
+        ("fill keys + key32", with_fill(launch(key32, M32, f32, W, H, keys))),
+        ("fill keys + key64", with_fill(launch(key64, M64, f64, W, H, keys))),
+        ("camkernels render_points (depth+index)",
+         lambda: ck.render_points(Xd, cam, W, H, device=dev, as_numpy=False)),
+    ]
+    for name, fn in cases:
+        t = timed(fn, a.repeats, a.warmup, sync)
+        report(rows, name, a.n, t)
+    tmp = wp.empty_like(Xd)
+    t = timed(lambda: wp.copy(tmp, Xd), a.repeats, a.warmup, sync)
+    report(rows, "device copy of the xyz (floor)", a.n, t)
+    if a.json:
+        with open(a.json, "w") as fh:
+            json.dump({"argv": sys.argv[1:], "rows": rows}, fh, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
