@@ -10,6 +10,7 @@ Kernels (all 1D over the points, pinhole, keys in one int64 buffer, no resolve u
   project32  the same in float32
   key32      float32 projection, early depth test, atomic_min of the packed key
   key64      float64 projection, early depth test, atomic_min of the packed key
+  key64_pre  key64 behind a float32 pre-test (skip when clearly behind the pixel's current depth)
 Results are printed (median of --repeats); --json writes them. Not a test.
 """
 
@@ -114,6 +115,45 @@ def key64(p: wp.array2d(dtype=wp.float32), M: wp.mat44d, f: wp.vec4d, w: int, h:
                 wp.atomic_min(keys, pix, k)
 
 
+@wp.kernel(enable_backward=False)
+def key64_pre(p: wp.array2d(dtype=wp.float32), M: wp.mat44d, f: wp.vec4d, M32: wp.mat44f,
+              f32: wp.vec4f, w: int, h: int, keys: wp.array(dtype=wp.int64)):
+    """key64 behind a float32 pre-test: skip a point early when its float32 depth, less an error
+    margin, is beyond the pixel's current depth and its float32 pixel is clear of the edges."""
+    i = wp.tid()
+    x = p[i, 0]
+    y = p[i, 1]
+    zz = p[i, 2]
+    c32 = M32 * wp.vec4f(x, y, zz, wp.float32(1.0))
+    z32 = c32[2]
+    if z32 > wp.float32(0.0):
+        iz32 = wp.float32(1.0) / z32
+        u32 = f32[0] * (c32[0] * iz32) + f32[2]
+        v32 = f32[1] * (c32[1] * iz32) + f32[3]
+        m = wp.float32(1e-3)
+        if u32 >= m and u32 < wp.float32(w) - m and v32 >= m and v32 < wp.float32(h) - m:
+            cu = int(u32)
+            cv = int(v32)
+            fu = u32 - wp.float32(cu)
+            fv = v32 - wp.float32(cv)
+            if fu > m and fu < wp.float32(1.0) - m and fv > m and fv < wp.float32(1.0) - m:
+                cur = keys[cv * w + cu]
+                dcur = wp.cast(wp.int32(cur >> wp.int64(32)), wp.float32)
+                if z32 * wp.float32(0.9999) > dcur:
+                    return
+    c = M * wp.vec4d(wp.float64(x), wp.float64(y), wp.float64(zz), wp.float64(1.0))
+    z = c[2]
+    if z > wp.float64(0.0):
+        iz = wp.float64(1.0) / z
+        u = f[0] * (c[0] * iz) + f[2]
+        v = f[1] * (c[1] * iz) + f[3]
+        if u >= wp.float64(0.0) and u < wp.float64(w) and v >= wp.float64(0.0) and v < wp.float64(h):
+            pix = int(v) * w + int(u)
+            k = key_of(wp.float32(z), i)
+            if k < keys[pix]:
+                wp.atomic_min(keys, pix, k)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--device", default="cuda:0")
@@ -163,6 +203,8 @@ def main(argv=None) -> int:
         ("project32 (no keys)", launch(project32, M32, f32, W, H, cnt)),
         ("fill keys + key32", with_fill(launch(key32, M32, f32, W, H, keys))),
         ("fill keys + key64", with_fill(launch(key64, M64, f64, W, H, keys))),
+        ("fill keys + key64 behind a float32 pre-test",
+         with_fill(launch(key64_pre, M64, f64, M32, f32, W, H, keys))),
         ("camkernels render_points (depth+index)",
          lambda: ck.render_points(Xd, cam, W, H, device=dev, as_numpy=False)),
     ]
