@@ -12,6 +12,7 @@ may run on); GPU launches are never split.
 from __future__ import annotations
 
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from typing import Callable, Sequence
 
@@ -20,7 +21,7 @@ MIN_WORK = 1 << 15
 
 _pool: ThreadPoolExecutor | None = None
 _pool_size = 0
-
+_pool_lock = threading.Lock()
 
 def threads() -> int:
     """Threads for CPU launches: ``CAMKERNELS_CPU_THREADS`` or the usable cores."""
@@ -73,11 +74,11 @@ def run(tasks: Sequence[Callable[[], object]], modules: Sequence[object] = (),
     wp = _arrays.warp()
     for mod in modules:
         wp.load_module(mod, device=device)
-    if _pool is None or _pool_size < len(tasks):
-        if _pool is not None:
-            _pool.shutdown(wait=True)
-        _pool = ThreadPoolExecutor(max_workers=len(tasks), thread_name_prefix="camkernels-cpu")
-        _pool_size = len(tasks)
-    futures = [_pool.submit(t) for t in tasks]
+    with _pool_lock:
+        # a bigger pool replaces a smaller one; the old one is left to finish what it was given
+        if _pool is None or _pool_size < len(tasks):
+            _pool = ThreadPoolExecutor(max_workers=len(tasks), thread_name_prefix="camkernels-cpu")
+            _pool_size = len(tasks)
+        futures = [_pool.submit(t) for t in tasks]
     for f in futures:
         f.result()
