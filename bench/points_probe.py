@@ -9,6 +9,7 @@ Kernels (all 1D over the points, pinhole, keys in one int64 buffer, no resolve u
   project64  float64 projection as camkernels does it, count the points in view (no key buffer)
   project32  the same in float32
   key32      float32 projection, early depth test, atomic_min of the packed key
+  key32x4    key32 with four points per thread, loads first (memory-level parallelism)
   key64      float64 projection, early depth test, atomic_min of the packed key
   key64_pre  key64 behind a float32 pre-test (skip when clearly behind the pixel's current depth)
 Results are printed (median of --repeats); --json writes them. Not a test.
@@ -154,6 +155,66 @@ def key64_pre(p: wp.array2d(dtype=wp.float32), M: wp.mat44d, f: wp.vec4d, M32: w
                 wp.atomic_min(keys, pix, k)
 
 
+@wp.func
+def pixel32(M: wp.mat44f, f: wp.vec4f, w: int, h: int, x: wp.float32, y: wp.float32,
+            z: wp.float32) -> wp.vec2i:
+    """(pixel, depth bits) of a point in float32, pixel -1 when out of view."""
+    c = M * wp.vec4f(x, y, z, wp.float32(1.0))
+    d = c[2]
+    pix = int(-1)
+    if d > wp.float32(0.0):
+        iz = wp.float32(1.0) / d
+        u = f[0] * (c[0] * iz) + f[2]
+        v = f[1] * (c[1] * iz) + f[3]
+        if u >= wp.float32(0.0) and u < wp.float32(w) and v >= wp.float32(0.0) and v < wp.float32(h):
+            pix = int(v) * w + int(u)
+    return wp.vec2i(pix, wp.cast(d, wp.int32))
+
+
+@wp.kernel(enable_backward=False)
+def key32x4(p: wp.array2d(dtype=wp.float32), M: wp.mat44f, f: wp.vec4f, w: int, h: int,
+            q: int, keys: wp.array(dtype=wp.int64)):
+    """key32 with four points per thread (t + j q), all loads issued before the tests."""
+    t = wp.tid()
+    i1 = t + q
+    i2 = t + 2 * q
+    i3 = t + 3 * q
+    n = p.shape[0]
+    a0 = pixel32(M, f, w, h, p[t, 0], p[t, 1], p[t, 2])
+    a1 = wp.vec2i(-1, 0)
+    a2 = wp.vec2i(-1, 0)
+    a3 = wp.vec2i(-1, 0)
+    if i3 < n:
+        a1 = pixel32(M, f, w, h, p[i1, 0], p[i1, 1], p[i1, 2])
+        a2 = pixel32(M, f, w, h, p[i2, 0], p[i2, 1], p[i2, 2])
+        a3 = pixel32(M, f, w, h, p[i3, 0], p[i3, 1], p[i3, 2])
+    big = wp.int64(0x7FFFFFFFFFFFFFFF)
+    c0 = big
+    c1 = big
+    c2 = big
+    c3 = big
+    if a0[0] >= 0:
+        c0 = keys[a0[0]]
+    if a1[0] >= 0:
+        c1 = keys[a1[0]]
+    if a2[0] >= 0:
+        c2 = keys[a2[0]]
+    if a3[0] >= 0:
+        c3 = keys[a3[0]]
+    k0 = wp.int64(a0[1]) * wp.int64(0x100000000) + wp.int64(t)
+    k1 = wp.int64(a1[1]) * wp.int64(0x100000000) + wp.int64(i1)
+    k2 = wp.int64(a2[1]) * wp.int64(0x100000000) + wp.int64(i2)
+    k3 = wp.int64(a3[1]) * wp.int64(0x100000000) + wp.int64(i3)
+    if a0[0] >= 0 and k0 < c0:
+        wp.atomic_min(keys, a0[0], k0)
+    if a1[0] >= 0 and k1 < c1:
+        wp.atomic_min(keys, a1[0], k1)
+    if a2[0] >= 0 and k2 < c2:
+        wp.atomic_min(keys, a2[0], k2)
+    if a3[0] >= 0 and k3 < c3:
+        wp.atomic_min(keys, a3[0], k3)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--device", default="cuda:0")
@@ -202,6 +263,9 @@ def main(argv=None) -> int:
         ("project64 (no keys)", launch(project64, M64, f64, W, H, cnt)),
         ("project32 (no keys)", launch(project32, M32, f32, W, H, cnt)),
         ("fill keys + key32", with_fill(launch(key32, M32, f32, W, H, keys))),
+        ("fill keys + key32, 4 points a thread", with_fill(
+            lambda: wp.launch(key32x4, dim=a.n // 4, inputs=[Xd, M32, f32, W, H, a.n // 4, keys],
+                              device=dev))),
         ("fill keys + key64", with_fill(launch(key64, M64, f64, W, H, keys))),
         ("fill keys + key64 behind a float32 pre-test",
          with_fill(launch(key64_pre, M64, f64, M32, f32, W, H, keys))),

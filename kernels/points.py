@@ -21,6 +21,10 @@ wp.set_module_options({"fuse_fp": False})
 @wp.func
 def insert(keys: wp.array(dtype=wp.int64), base: int, k: int, key: wp.int64):
     """Keep the k smallest keys of a pixel, sorted, in keys[base : base + k]."""
+    if k == 1:
+        if key < keys[base]:
+            wp.atomic_min(keys, base, key)
+        return
     last = base + k - 1
     if key >= keys[last]:
         return
@@ -33,6 +37,51 @@ def insert(keys: wp.array(dtype=wp.int64), base: int, k: int, key: wp.int64):
             carry = old
         if carry >= keys[last]:
             return
+
+
+@wp.func
+def draw(u: wp.float64, v: wp.float64, d: wp.float64, ci: int, i: int, width: int, height: int,
+         k: int, radius: wp.float64, near: wp.float64, far: wp.float64,
+         keys: wp.array(dtype=wp.int64)):
+    """Insert point i's key (projection u, v, depth d, camera ci) into the pixels it covers."""
+    if not (finite(u) and finite(v) and finite(d)):
+        return
+    if d < near or d > far:
+        return
+    d32 = wp.float32(d)
+    if not finite32(d32):
+        return
+    if d32 == wp.float32(0.0):
+        d32 = wp.float32(0.0)  # -0.0 counts as +0.0
+    key = depth_key(d32, i)
+    base = ci * height * width
+    if radius == ZERO:
+        if u >= ZERO and u < wp.float64(width) and v >= ZERO and v < wp.float64(height):
+            # truncation is floor here, u and v being in [0, size)
+            insert(keys, (base + int(v) * width + int(u)) * k, k, key)
+        return
+    disk(u, v, key, base, width, height, k, radius, keys)
+
+
+@wp.func
+def disk(u: wp.float64, v: wp.float64, key: wp.int64, base: int, width: int, height: int, k: int,
+         radius: wp.float64, keys: wp.array(dtype=wp.int64)):
+    """Insert a key into every pixel whose centre lies within radius of (u, v)."""
+    w = wp.float64(width)
+    h = wp.float64(height)
+    c0 = wp.max(wp.ceil(u - radius - HALF) - ONE, ZERO)
+    c1 = wp.min(wp.floor(u + radius - HALF) + ONE, w - ONE)
+    r0 = wp.max(wp.ceil(v - radius - HALF) - ONE, ZERO)
+    r1 = wp.min(wp.floor(v + radius - HALF) + ONE, h - ONE)
+    if c0 > c1 or r0 > r1:
+        return
+    rr = radius * radius
+    for row in range(int(r0), int(r1) + 1):
+        dy = wp.float64(row) + HALF - v
+        for col in range(int(c0), int(c1) + 1):
+            dx = wp.float64(col) + HALF - u
+            if dx * dx + dy * dy <= rr:
+                insert(keys, (base + row * width + col) * k, k, key)
 
 
 def _point_loader(dtype, dim):
@@ -74,47 +123,6 @@ def _make(kind: str, dtype):
         depth[ci, o] = r[2]
         valid[ci, o] = finite(r[0]) and finite(r[1]) and finite(r[2]) and r[2] >= near and r[2] <= far
 
-    @wp.func
-    def splat(points: wp.array2d(dtype=dtype), cam: Params, ci: int, i: int, width: int,
-              height: int, k: int, radius: wp.float64, near: wp.float64, far: wp.float64,
-              keys: wp.array(dtype=wp.int64)):
-        """Insert point i's key into the pixels it covers (clip, key, then pixel or disk)."""
-        r = image(cam, points, i)
-        u = r[0]
-        v = r[1]
-        d = r[2]
-        if not (finite(u) and finite(v) and finite(d)):
-            return
-        if d < near or d > far:
-            return
-        d32 = wp.float32(d)
-        if not finite32(d32):
-            return
-        if d32 == wp.float32(0.0):
-            d32 = wp.float32(0.0)  # -0.0 counts as +0.0
-        key = depth_key(d32, i)
-        w = wp.float64(width)
-        h = wp.float64(height)
-        base = ci * height * width
-        if radius == ZERO:
-            if u >= ZERO and u < w and v >= ZERO and v < h:
-                # truncation is floor here, u and v being in [0, size)
-                insert(keys, (base + int(v) * width + int(u)) * k, k, key)
-            return
-        c0 = wp.max(wp.ceil(u - radius - HALF) - ONE, ZERO)
-        c1 = wp.min(wp.floor(u + radius - HALF) + ONE, w - ONE)
-        r0 = wp.max(wp.ceil(v - radius - HALF) - ONE, ZERO)
-        r1 = wp.min(wp.floor(v + radius - HALF) + ONE, h - ONE)
-        if c0 > c1 or r0 > r1:
-            return
-        rr = radius * radius
-        for row in range(int(r0), int(r1) + 1):
-            dy = wp.float64(row) + HALF - v
-            for col in range(int(c0), int(c1) + 1):
-                dx = wp.float64(col) + HALF - u
-                if dx * dx + dy * dy <= rr:
-                    insert(keys, (base + row * width + col) * k, k, key)
-
     @wp.kernel(enable_backward=False)
     def render(points: wp.array2d(dtype=dtype), cam0: Params, cams: wp.array(dtype=Params),
                width: int, height: int, k: int, radius: wp.float64, near: wp.float64,
@@ -122,12 +130,16 @@ def _make(kind: str, dtype):
         """Insert every drawable point's key into the pixels it covers; thread t (from t0) is
         point t % N of camera t // N (a single camera comes by value, ``cams`` then empty)."""
         t = wp.tid() + t0
+        ci = int(0)
+        i = t
+        r = wp.vec3d()
         if cams.shape[0] == 0:
-            splat(points, cam0, 0, t, width, height, k, radius, near, far, keys)
+            r = image(cam0, points, i)
         else:
-            n = points.shape[0]
-            ci = t / n
-            splat(points, cams[ci], ci, t - ci * n, width, height, k, radius, near, far, keys)
+            ci = t / points.shape[0]
+            i = t - ci * points.shape[0]
+            r = image(cams[ci], points, i)
+        draw(r[0], r[1], r[2], ci, i, width, height, k, radius, near, far, keys)
 
     return project, render
 
