@@ -19,6 +19,10 @@ from .results import MeshBuffers
 RASTER_KINDS = ("pinhole", "projective_at_infinity", "affine")
 #: Depth pieces the para-perspective caster splits each pixel's preimage curve into.
 CURVE_PIECES = 16
+#: The CPU rasterizer splits faces over threads once each share has a face per this many pixels.
+PIXELS_PER_SPLIT_FACE = 8
+#: Threads of the GPU launch that strides over the tiles beyond each face's first.
+EXTRA_GRID = 1 << 18
 _BOX_PAD = 1e-6  # relative enlargement of the float32 BVH boxes around the float64 faces
 
 
@@ -260,28 +264,25 @@ def _raster(mesh: DeviceMesh, cams, args, cull: bool, depth, face, bary) -> None
         wp.launch(km.extra_tiles, dim=m * nf, inputs=[tiles, extra], device=dev)
         offsets = wp.empty_like(tiles)
         wp.utils.array_scan(extra, offsets, inclusive=False)
-        total = int(offsets[m * nf - 1:].numpy()[0] + extra[m * nf - 1:].numpy()[0])
-        common = [mesh.V, mesh.F, rc, W, H, args.near, args.far, tiles]
-        # on the CPU each thread rasterizes a share of the faces and of the extra tiles into its
-        # own key buffer (worth it once a share has a face per 8 pixels); merged by min
-        n = len(_cpu.ranges(m * nf, dev, min_work=max(_cpu.MIN_WORK, npix // 8),
+        common = [mesh.V, mesh.F, rc, W, H, args.near, args.far]
+        # tile 0 of every face, then a grid of g threads strides over the other tiles, whose
+        # number stays on the device (nothing waits for the host). On the CPU each thread takes a
+        # share of the faces and every n-th extra tile into its own key buffer (worth it once a
+        # share has a face per 8 pixels), merged by min.
+        n = len(_cpu.ranges(m * nf, dev, min_work=max(_cpu.MIN_WORK, npix // PIXELS_PER_SPLIT_FACE),
                             most=1 + (1 << 30) // (8 * npix)))
+        g = EXTRA_GRID if not dev.startswith("cpu") else 1
         bufs = [keys] + [wp.full(npix, int(np.iinfo(np.int64).max), dtype=wp.int64, device=dev)
                          for _ in range(n - 1)]
 
-        def share(faces_range, units_range, buf):
-            # tile 0 of its faces, then its part of the other tiles of the faces that have more
+        def share(j, faces_range, buf):
             a, b = faces_range
-            if b > a:
-                wp.launch(km.raster, dim=b - a, inputs=common + [tiles, bbox, 1, wp.int64(a), buf],
-                          device=dev)
-            step = 1 << 30
-            for u0 in range(units_range[0], units_range[1], step):
-                wp.launch(km.raster, dim=min(step, units_range[1] - u0),
-                          inputs=common + [offsets, bbox, 0, wp.int64(u0), buf], device=dev)
+            wp.launch(km.raster_first, dim=b - a, inputs=common + [tiles, bbox, a, buf], device=dev)
+            wp.launch(km.raster_extra, dim=g, inputs=common + [offsets, extra, bbox, wp.int64(j),
+                                                              wp.int64(n * g), buf], device=dev)
 
-        _cpu.run([partial(share, fr, ur, buf) for fr, ur, buf in
-                  zip(_cpu.split(m * nf, n), _cpu.split(total, n) + [(0, 0)] * n, bufs)], [km], dev)
+        _cpu.run([partial(share, j, fr, buf) for j, (fr, buf) in
+                  enumerate(zip(_cpu.split(m * nf, n), bufs))], [km], dev)
         if n > 1:
             from .points import _merge_keys
 

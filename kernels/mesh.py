@@ -199,32 +199,12 @@ def raster_setup(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
     tiles[idx] = wp.int64((c1 - c0 + TILE) / TILE) * wp.int64((r1 - r0 + TILE) / TILE)
 
 
-@wp.kernel(enable_backward=False)
-def raster(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
-           cams: wp.array(dtype=RasterCam), width: int, height: int, near: wp.float64,
-           far: wp.float64, tiles: wp.array(dtype=wp.int64), offsets: wp.array(dtype=wp.int64),
-           bbox: wp.array(dtype=wp.vec4i), first: int, unit0: wp.int64,
-           keys: wp.array(dtype=wp.int64)):
-    """One tile of one face: atomic_min of (depth32, face) into every pixel it covers. With
-    ``first`` thread i takes tile 0 of (camera, face) unit0 + i; otherwise unit0 + i is one of
-    the remaining tiles, found by a binary search in ``offsets`` (the exclusive scan of the
-    per-face tile counts minus one), so the common one-tile face needs no search."""
-    lo = int(unit0) + wp.tid()
-    t = int(0)
-    if first != 0:
-        if tiles[lo] == wp.int64(0):
-            return
-    else:
-        unit = unit0 + wp.int64(wp.tid())
-        lo = int(0)
-        hi = offsets.shape[0] - 1
-        while lo < hi:  # the last (camera, face) whose first extra tile is <= unit
-            mid = (lo + hi + 1) / 2
-            if offsets[mid] <= unit:
-                lo = mid
-            else:
-                hi = mid - 1
-        t = int(unit - offsets[lo]) + 1
+@wp.func
+def raster_tile(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
+                cams: wp.array(dtype=RasterCam), width: int, height: int, near: wp.float64,
+                far: wp.float64, bbox: wp.array(dtype=wp.vec4i), lo: int, t: int,
+                keys: wp.array(dtype=wp.int64)):
+    """Tile t of (camera, face) lo: atomic_min of (depth32, face) into every pixel it covers."""
     nf = F.shape[0]
     ci = lo / nf
     f = lo - ci * nf
@@ -256,6 +236,42 @@ def raster(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
                     pix = base + row * width + col
                     if key < keys[pix]:
                         wp.atomic_min(keys, pix, key)
+
+
+@wp.kernel(enable_backward=False)
+def raster_first(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
+                 cams: wp.array(dtype=RasterCam), width: int, height: int, near: wp.float64,
+                 far: wp.float64, tiles: wp.array(dtype=wp.int64), bbox: wp.array(dtype=wp.vec4i),
+                 f0: int, keys: wp.array(dtype=wp.int64)):
+    """Tile 0 of (camera, face) f0 + thread, if the face has any: the one-tile face's only."""
+    lo = f0 + wp.tid()
+    if tiles[lo] != wp.int64(0):
+        raster_tile(V, F, cams, width, height, near, far, bbox, lo, 0, keys)
+
+
+@wp.kernel(enable_backward=False)
+def raster_extra(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
+                 cams: wp.array(dtype=RasterCam), width: int, height: int, near: wp.float64,
+                 far: wp.float64, offsets: wp.array(dtype=wp.int64), extra: wp.array(dtype=wp.int64),
+                 bbox: wp.array(dtype=wp.vec4i), unit0: wp.int64, stride: wp.int64,
+                 keys: wp.array(dtype=wp.int64)):
+    """The tiles beyond the first, numbered by ``offsets`` (the exclusive scan of ``extra``, the
+    per-face counts): thread i takes units unit0 + i, + stride, ... below their total, which is
+    read here, so the host need not wait for it; a binary search finds each unit's face."""
+    last = offsets.shape[0] - 1
+    stop = offsets[last] + extra[last]
+    unit = unit0 + wp.int64(wp.tid())
+    while unit < stop:
+        lo = int(0)
+        hi = last
+        while lo < hi:  # the last (camera, face) whose first extra tile is <= unit
+            mid = (lo + hi + 1) / 2
+            if offsets[mid] <= unit:
+                lo = mid
+            else:
+                hi = mid - 1
+        raster_tile(V, F, cams, width, height, near, far, bbox, lo, int(unit - offsets[lo]) + 1, keys)
+        unit += stride
 
 
 @wp.kernel(enable_backward=False)

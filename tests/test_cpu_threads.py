@@ -15,17 +15,25 @@ pytestmark = pytest.mark.skipif("cpu" not in DEVICES, reason="Warp's CPU compile
 W, H = 24, 18
 
 
+class Seen(list):
+    names: set
+
+
 @pytest.fixture
 def splits(monkeypatch):
     """Run under 3 CPU threads with no minimum work per thread; count the concurrent tasks."""
-    seen = []
+    seen = Seen()
     run = _cpu.run
 
     def counting(tasks, modules=(), device="cpu"):
         seen.append(len(tasks))
+        names.update(getattr(getattr(t, "func", t), "__name__", "") for t in tasks)
         return run(tasks, modules, device)
 
+    names = set()
+    seen.names = names
     monkeypatch.setattr(_cpu, "MIN_WORK", 1)
+    monkeypatch.setattr(ck.mesh, "PIXELS_PER_SPLIT_FACE", 10**9)
     monkeypatch.setattr(_cpu, "run", counting)
     monkeypatch.setenv("CAMKERNELS_CPU_THREADS", "3")
     return seen
@@ -113,3 +121,20 @@ def test_thread_count_from_the_environment(monkeypatch):
         monkeypatch.setenv("CAMKERNELS_CPU_THREADS", bad)
         with pytest.raises(ValueError, match="CAMKERNELS_CPU_THREADS"):
             _cpu.threads()
+
+
+def test_large_faces_split_over_threads(splits, monkeypatch):
+    """Faces of many 8x8 tiles: the extra tiles are strided over the threads."""
+    cam = ck.scenes.default_cameras(64, 48)["Pinhole"]
+    V = np.array([[-6, -6, 0], [6, -6, 0], [6, 6, 0], [-6, 6, 0],
+                  [-1, -1, -0.3], [1.5, -0.5, 0.2], [0, 1.2, -0.1]], float)
+    F = np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6]])
+    got = ck.render_mesh(V, F, cam, 64, 48, method="raster", device="cpu")
+    assert max(splits) == 3 and "share" in splits.names
+    want = one_thread(monkeypatch, lambda: ck.render_mesh(V, F, cam, 64, 48, method="raster",
+                                                          device="cpu"))
+    assert_identical(got, want)
+    ref = reference.render_mesh(V, F, cam, 64, 48)
+    ok = ~reference.ambiguous_mesh(V, F, cam, 64, 48)
+    np.testing.assert_array_equal(got.face[ok], ref.face[ok])
+    assert set(np.unique(got.face)) >= {0, 1, 2}
