@@ -226,7 +226,11 @@ def render_mesh(vertices: Any, faces: Any, camera: Any, width: int, height: int 
 
 
 def raster_params(camera: Camera):
-    """The rasterizer's parameters of one camera (a ``kernels.mesh.RasterCam``)."""
+    """The rasterizer's parameters of one camera (a ``kernels.mesh.RasterCam``), made once."""
+    return camera._memo("raster_params", lambda: _raster_params(camera))
+
+
+def _raster_params(camera: Camera):
     wp = _arrays.warp()
     km = _kernels()
     H, central, anchor = camera.raster_stage()

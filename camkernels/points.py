@@ -41,6 +41,8 @@ def _merge_keys(bufs, k: int, spare, device: str):
     wp = _arrays.warp()
     from .kernels import keys as kk
 
+    if len(bufs) == 1:
+        return
     if k == 1 and str(device).startswith("cpu"):
         out = bufs[0].numpy()  # shared with the Warp array: numpy's min is the faster loop
         for b in bufs[1:]:
@@ -56,14 +58,26 @@ def _merge_keys(bufs, k: int, spare, device: str):
         wp.copy(bufs[0], cur)
 
 
+_NO_CAMERAS: dict = {}  # an empty parameter array per (kind, device): the single-camera launch
+
+
 def _camera_array(cams, device: str, kind: str | None = None):
     """The cameras' kernel parameters as a Warp struct array (possibly empty)."""
     wp = _arrays.warp()
     kc, _ = _kernels()
     mod = kc.KINDS[kind or cams[0].kind]
     if not cams:
-        return wp.empty(0, dtype=mod.Params, device=device)
-    return wp.array([mod.params(c) for c in cams], dtype=mod.Params, device=device)
+        key = (mod.__name__, device)
+        if key not in _NO_CAMERAS:
+            _NO_CAMERAS[key] = wp.empty(0, dtype=mod.Params, device=device)
+        return _NO_CAMERAS[key]
+    return wp.array([kernel_params(c) for c in cams], dtype=mod.Params, device=device)
+
+
+def kernel_params(camera):
+    """The point kernels' parameters (a ``Params`` struct of its kind) of a camera, made once."""
+    kc, _ = _kernels()
+    return camera._memo("point_params", lambda: kc.KINDS[camera.kind].params(camera))
 
 
 def project_points(points: Any, camera: Any, *, near: float | None = None,
@@ -161,7 +175,7 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
     wp = _arrays.warp()
     kc, kp = _kernels()
     # one camera goes by value (its parameters then sit in the kernel's constant bank)
-    cam0 = kc.KINDS[args.cameras[0].kind].params(args.cameras[0])
+    cam0 = kernel_params(args.cameras[0])
     cams = _camera_array(args.cameras if m > 1 else (), dev, args.cameras[0].kind)
     keys = kp.empty_keys(slots, dev)
     depth = wp.empty(slots, dtype=wp.float32, device=dev)

@@ -195,3 +195,19 @@ def test_line_camera_rejects_2d_height(render):
         render(LINE_POINTS, LINE, 5, 3)
     with pytest.raises(ValueError, match=r"points must have shape \(N, 2\)"):
         render(np.zeros((2, 3)), LINE, 5, None)
+
+
+def test_cameras_pickle_and_stay_frozen_after_rendering(render):
+    """The kernels' parameters are cached on the (immutable) camera, never pickled with it."""
+    import pickle
+
+    cam = ck.scenes.default_cameras(16, 12)["AffineCamera"]
+    X = ck.scenes.default_points(500)
+    a = render(X, cam, 16, 12)
+    again = pickle.loads(pickle.dumps(cam))
+    assert "_memo_cache" not in again.__dict__
+    b = render(X, again, 16, 12)
+    np.testing.assert_array_equal(a.index, b.index)
+    np.testing.assert_array_equal(a.depth, b.depth)
+    with pytest.raises(AttributeError, match="immutable"):
+        cam.P = None

@@ -55,6 +55,21 @@ class Camera(abc.ABC):
     def _freeze(self) -> None:
         object.__setattr__(self, "_frozen", True)
 
+    def _memo(self, key: str, make: Any) -> Any:
+        """A value derived from this immutable camera, made once (the kernels' parameters)."""
+        cache = self.__dict__.get("_memo_cache")
+        if cache is None:
+            cache = {}
+            object.__setattr__(self, "_memo_cache", cache)
+        if key not in cache:
+            cache[key] = make()
+        return cache[key]
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state.pop("_memo_cache", None)  # derived (and holding Warp structs): rebuilt on use
+        return state
+
     # --- the two stages -----------------------------------------------------------------
     @abc.abstractmethod
     def linear_stage(self) -> np.ndarray:
