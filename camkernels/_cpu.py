@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import os
 import threading
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, wait
 from typing import Callable, Sequence
 
 #: Kernel threads (points, faces, pixels) below which a range is not worth its own thread.
@@ -64,7 +64,8 @@ def split(total: int, n: int) -> list[tuple[int, int]]:
 def run(tasks: Sequence[Callable[[], object]], modules: Sequence[object] = (),
         device: str = "cpu") -> None:
     """Run the tasks (each one or more CPU launches) concurrently, after loading the Warp
-    ``modules`` they launch from (so no thread compiles); re-raise the first error."""
+    ``modules`` they launch from (so no thread compiles); when all have ended, re-raise the
+    first error."""
     global _pool, _pool_size
     if len(tasks) == 1:
         tasks[0]()
@@ -75,10 +76,23 @@ def run(tasks: Sequence[Callable[[], object]], modules: Sequence[object] = (),
     for mod in modules:
         wp.load_module(mod, device=device)
     with _pool_lock:
-        # a bigger pool replaces a smaller one; the old one is left to finish what it was given
         if _pool is None or _pool_size < len(tasks):
+            # a bigger pool replaces a smaller one, which finishes what it was given
+            if _pool is not None:
+                _pool.shutdown(wait=False)
             _pool = ThreadPoolExecutor(max_workers=len(tasks), thread_name_prefix="camkernels-cpu")
             _pool_size = len(tasks)
         futures = [_pool.submit(t) for t in tasks]
+    wait(futures)
     for f in futures:
         f.result()
+
+
+def _after_fork_in_child() -> None:
+    """A forked child has none of the parent's pool threads: start afresh."""
+    global _pool, _pool_size, _pool_lock
+    _pool, _pool_size, _pool_lock = None, 0, threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_after_fork_in_child)

@@ -282,7 +282,7 @@ def _raster(mesh: DeviceMesh, cams, args, cull: bool, depth, face, bary) -> None
         def share(j, faces_range, buf):
             a, b = faces_range
             wp.launch(km.raster_first, dim=b - a, inputs=common + [tiles, bbox, a, buf], device=dev)
-            wp.launch(km.raster_extra, dim=g, inputs=common + [offsets, extra, bbox, wp.int64(j),
+            wp.launch(km.raster_extra, dim=g, inputs=common + [offsets, extra, bbox, wp.int64(j * g),
                                                               wp.int64(n * g), buf], device=dev)
 
         _cpu.run([partial(share, j, fr, buf) for j, (fr, buf) in

@@ -19,6 +19,14 @@ class Seen(list):
     names: set
 
 
+def task_name(task) -> str:
+    """The kernel a split task launches (its key), or the task function's name."""
+    args = getattr(task, "args", ())
+    if args and hasattr(args[0], "key"):
+        return args[0].key.rsplit("__", 1)[-1]
+    return getattr(getattr(task, "func", task), "__name__", "")
+
+
 @pytest.fixture
 def splits(monkeypatch):
     """Run under 3 CPU threads with no minimum work per thread; count the concurrent tasks."""
@@ -27,7 +35,8 @@ def splits(monkeypatch):
 
     def counting(tasks, modules=(), device="cpu"):
         seen.append(len(tasks))
-        names.update(getattr(getattr(t, "func", t), "__name__", "") for t in tasks)
+        if len(tasks) > 1:
+            names.update(task_name(t) for t in tasks)
         return run(tasks, modules, device)
 
     names = set()
@@ -65,7 +74,7 @@ def test_points_split_over_threads_equal_one_thread(splits, monkeypatch, model, 
     X = np.vstack([X, X[:700]])  # exact duplicates in other threads' ranges: the tie rule
     X[5] = np.nan
     got = ck.render_points(X, cam, W, h, k=k, radius=radius, device="cpu")
-    assert max(splits) == 3
+    assert max(splits) == 3 and "render" in splits.names
     want = one_thread(monkeypatch, lambda: ck.render_points(X, cam, W, h, k=k, radius=radius,
                                                             device="cpu"))
     assert_identical(got, want)
@@ -79,7 +88,7 @@ def test_point_chunks_and_batches_split_over_threads(splits, monkeypatch):
     batch = [cams["Pinhole"], cams["ProjectiveCamera"]]
     X = ck.scenes.default_points(8000)
     got = ck.render_points(X, batch, W, H, k=2, chunk_size=3000, device="cpu")
-    assert max(splits) == 3
+    assert max(splits) == 3 and "render" in splits.names
     want = one_thread(monkeypatch, lambda: ck.render_points(X, batch, W, H, k=2, device="cpu"))
     assert_identical(got, want)
 
@@ -88,7 +97,7 @@ def test_project_points_split_over_threads(splits, monkeypatch):
     cam = ck.scenes.default_cameras(W, H)["LinearPushbroom"]
     X = ck.scenes.default_points(1000)
     got = ck.project_points(X, cam, device="cpu")
-    assert max(splits) == 3
+    assert max(splits) == 3 and "project" in splits.names
     want = one_thread(monkeypatch, lambda: ck.project_points(X, cam, device="cpu"))
     assert_identical(got, want)
 
@@ -102,6 +111,7 @@ def test_mesh_split_over_threads_equal_one_thread(splits, monkeypatch, model, me
     V, F = ck.scenes.default_mesh()
     got = ck.render_mesh(V, F, cam, W, H, method=method, device="cpu")
     assert max(splits) == 3
+    assert ("share" if method == "raster" else ("curvecast" if model == "ParaPerspective" else "raycast")) in splits.names
     want = one_thread(monkeypatch, lambda: ck.render_mesh(V, F, cam, W, H, method=method,
                                                           device="cpu"))
     assert_identical(got, want)
@@ -138,3 +148,56 @@ def test_large_faces_split_over_threads(splits, monkeypatch):
     ok = ~reference.ambiguous_mesh(V, F, cam, 64, 48)
     np.testing.assert_array_equal(got.face[ok], ref.face[ok])
     assert set(np.unique(got.face)) >= {0, 1, 2}
+
+
+def test_renders_from_several_user_threads(splits, monkeypatch):
+    """User threads sharing the pool: every render is whole and equal to one thread's."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    cam = ck.scenes.default_cameras(W, H)["Pinhole"]
+    X = ck.scenes.default_points(6000)
+    want = one_thread(monkeypatch, lambda: ck.render_points(X, cam, W, H, k=3, device="cpu"))
+    with ThreadPoolExecutor(4) as ex:
+        got = list(ex.map(lambda _: ck.render_points(X, cam, W, H, k=3, device="cpu"), range(8)))
+    assert max(splits) == 3
+    for g in got:
+        assert_identical(g, want)
+
+
+def test_a_failing_task_is_raised_after_all_tasks_end():
+    done = []
+
+    def ok():
+        done.append(1)
+
+    def bad():
+        raise RuntimeError("task failed")
+
+    with pytest.raises(RuntimeError, match="task failed"):
+        _cpu.run([bad, ok, ok, ok])
+    assert len(done) == 3
+
+
+def _child_render(q):
+    cam = ck.scenes.default_cameras(W, H)["Pinhole"]
+    q.put(ck.render_points(ck.scenes.default_points(6000), cam, W, H, device="cpu").index)
+
+
+def test_a_forked_child_renders(splits, monkeypatch):
+    """A child forked after the pool started must not wait on the parent's (absent) threads."""
+    import multiprocessing as mp
+
+    cam = ck.scenes.default_cameras(W, H)["Pinhole"]
+    want = ck.render_points(ck.scenes.default_points(6000), cam, W, H, device="cpu").index
+    assert max(splits) == 3
+    ctx = mp.get_context("fork")
+    q = ctx.Queue()
+    p = ctx.Process(target=_child_render, args=(q,))
+    p.start()
+    try:
+        got = q.get(timeout=60)
+    finally:
+        p.join(10)
+        if p.is_alive():
+            p.kill()
+    np.testing.assert_array_equal(got, want)
