@@ -39,13 +39,13 @@ if [ "$what" = tests ] || [ "$what" = all ]; then
   for f in tests tests_cross; do grep -E "passed|failed|error" "$OUT/$f.txt" | tail -n 2; grep -E "^FAILED|^ERROR" "$OUT/$f.txt" | head -n 15; done
 fi
 if [ "$what" = quick ] || [ "$what" = all ]; then
-  timeout 80 python3 bench/points.py --device cuda:0 --reference-max 0 --repeats 20 --n 100000000 \
+  timeout ${QUICK_LIMIT:-60} python3 bench/points.py --device cuda:0 --reference-max 0 --repeats 20 --n 100000000 \
     --width 1920 --height 1080 --json "$OUT/points_1e8.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/points_gpu.txt"
-  timeout 80 python3 bench/points.py --device cuda:0 --reference-max 0 --repeats 20 --n 100000000 \
+  timeout ${QUICK_LIMIT:-60} python3 bench/points.py --device cuda:0 --reference-max 0 --repeats 20 --n 100000000 \
     --width 1920 --height 1080 --cloud scene --baselines none --json "$OUT/points_1e8_scene.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/points_gpu.txt"
-  timeout 80 python3 bench/mesh.py --device cuda:0 --repeats 20 --reference-max 0 --faces 1000000 \
+  timeout ${QUICK_LIMIT:-60} python3 bench/mesh.py --device cuda:0 --repeats 20 --reference-max 0 --faces 1000000 \
     --width 1920 --height 1080 --bvh sah --json "$OUT/mesh_1e6.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/mesh_gpu.txt"
-  timeout 90 python3 bench/points_probe.py --device cuda:0 --n 100000000 --width 1920 --height 1080 \
+  timeout ${QUICK_LIMIT:-60} python3 bench/points_probe.py --device cuda:0 --n 100000000 --width 1920 --height 1080 \
     --json "$OUT/probe_1e8.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/probe_gpu.txt"
 fi
 if [ "$what" = bench ]; then
