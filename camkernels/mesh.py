@@ -264,28 +264,33 @@ def _raster(mesh: DeviceMesh, cams, args, cull: bool, depth, face, bary) -> None
     if nf:
         bbox = wp.empty(m * nf, dtype=wp.vec4i, device=dev)
         tiles = wp.empty(m * nf, dtype=wp.int64, device=dev)
-        extra = wp.empty_like(tiles)
         _cpu.run([partial(wp.launch, km.raster_setup, dim=b - a,
                           inputs=[mesh.V, mesh.F, rc, W, H, args.near, args.far, int(cull), a,
-                                  bbox, tiles, extra], device=dev)
+                                  bbox, tiles], device=dev)
                   for a, b in _cpu.ranges(m * nf, dev)], [km], dev)
+        extra = wp.empty_like(tiles)
+        wp.launch(km.extra_tiles, dim=m * nf, inputs=[tiles, extra], device=dev)
         offsets = wp.empty_like(tiles)
         wp.utils.array_scan(extra, offsets, inclusive=False)
-        # one launch: tile 0 of every face, then a grid of g threads striding over the other
-        # tiles, whose number stays on the device (nothing waits for the host). On the CPU each
-        # thread takes a share of the faces and every n-th extra tile into its own key buffer
-        # (worth it once a share has a face per PIXELS_PER_SPLIT_FACE pixels), merged by min.
+        common = [mesh.V, mesh.F, rc, W, H, args.near, args.far]
+        # tile 0 of every face, then a grid of g threads strides over the other tiles, whose
+        # number stays on the device (nothing waits for the host). On the CPU each thread takes a
+        # share of the faces and every n-th extra tile into its own key buffer (worth it once a
+        # share has a face per 8 pixels), merged by min.
         n = len(_cpu.ranges(m * nf, dev, min_work=max(_cpu.MIN_WORK, npix // PIXELS_PER_SPLIT_FACE),
                             most=1 + (1 << 30) // (8 * npix)))
         g = EXTRA_GRID if not dev.startswith("cpu") else 1
         bufs = [keys] + [wp.full(npix, int(np.iinfo(np.int64).max), dtype=wp.int64, device=dev)
                          for _ in range(n - 1)]
-        shares = [partial(wp.launch, km.raster, dim=(b - a) + g,
-                          inputs=[mesh.V, mesh.F, rc, W, H, args.near, args.far, tiles, offsets,
-                                  extra, bbox, a, b - a, wp.int64(j * g), wp.int64(n * g), buf],
-                          device=dev)
-                  for j, ((a, b), buf) in enumerate(zip(_cpu.split(m * nf, n), bufs))]
-        _cpu.run(shares, [km], dev)
+
+        def share(j, faces_range, buf):
+            a, b = faces_range
+            wp.launch(km.raster_first, dim=b - a, inputs=common + [tiles, bbox, a, buf], device=dev)
+            wp.launch(km.raster_extra, dim=g, inputs=common + [offsets, extra, bbox, wp.int64(j * g),
+                                                              wp.int64(n * g), buf], device=dev)
+
+        _cpu.run([partial(share, j, fr, buf) for j, (fr, buf) in
+                  enumerate(zip(_cpu.split(m * nf, n), bufs))], [km], dev)
         if n > 1:
             from .points import _merge_keys
 

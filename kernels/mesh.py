@@ -143,15 +143,13 @@ def faces_forward(cam: RasterCam, X0: wp.vec3d, X1: wp.vec3d, X2: wp.vec3d) -> b
 def raster_setup(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
                  cams: wp.array(dtype=RasterCam), width: int, height: int, near: wp.float64,
                  far: wp.float64, cull: int, t0: int, bbox: wp.array(dtype=wp.vec4i),
-                 tiles: wp.array(dtype=wp.int64), extra: wp.array(dtype=wp.int64)):
-    """Per (camera, face) t0 + thread: the pixel box to test, its number of tiles and of tiles
-    beyond the first."""
+                 tiles: wp.array(dtype=wp.int64)):
+    """Per (camera, face) t0 + thread: the pixel box to test and its number of tiles."""
     idx = wp.tid() + t0
     nf = F.shape[0]
     ci = idx / nf
     f = idx - ci * nf
     tiles[idx] = wp.int64(0)
-    extra[idx] = wp.int64(0)
     cam = cams[ci]
     X0 = vertex(V, F[f, 0])
     X1 = vertex(V, F[f, 1])
@@ -198,9 +196,7 @@ def raster_setup(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
         r1 = int(fr1)
     # otherwise the face crosses the principal plane (or the line at infinity): whole image
     bbox[idx] = wp.vec4i(c0, c1, r0, r1)
-    n = wp.int64((c1 - c0 + TILE) / TILE) * wp.int64((r1 - r0 + TILE) / TILE)
-    tiles[idx] = n
-    extra[idx] = n - wp.int64(1)
+    tiles[idx] = wp.int64((c1 - c0 + TILE) / TILE) * wp.int64((r1 - r0 + TILE) / TILE)
 
 
 @wp.func
@@ -243,24 +239,28 @@ def raster_tile(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
 
 
 @wp.kernel(enable_backward=False)
-def raster(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
-           cams: wp.array(dtype=RasterCam), width: int, height: int, near: wp.float64,
-           far: wp.float64, tiles: wp.array(dtype=wp.int64), offsets: wp.array(dtype=wp.int64),
-           extra: wp.array(dtype=wp.int64), bbox: wp.array(dtype=wp.vec4i), f0: int, nfirst: int,
-           unit0: wp.int64, stride: wp.int64, keys: wp.array(dtype=wp.int64)):
-    """Threads below ``nfirst``: tile 0 of (camera, face) f0 + thread, if it has any (a one-tile
-    face's only). The others stride over the tiles beyond the first, numbered by ``offsets`` (the
-    exclusive scan of ``extra``): units unit0 + i, + stride, ... below their total, which is
-    read here, so the host never waits for it; a binary search finds each unit's face."""
-    i = wp.tid()
-    if i < nfirst:
-        lo = f0 + i
-        if tiles[lo] != wp.int64(0):
-            raster_tile(V, F, cams, width, height, near, far, bbox, lo, 0, keys)
-        return
+def raster_first(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
+                 cams: wp.array(dtype=RasterCam), width: int, height: int, near: wp.float64,
+                 far: wp.float64, tiles: wp.array(dtype=wp.int64), bbox: wp.array(dtype=wp.vec4i),
+                 f0: int, keys: wp.array(dtype=wp.int64)):
+    """Tile 0 of (camera, face) f0 + thread, if the face has any: the one-tile face's only."""
+    lo = f0 + wp.tid()
+    if tiles[lo] != wp.int64(0):
+        raster_tile(V, F, cams, width, height, near, far, bbox, lo, 0, keys)
+
+
+@wp.kernel(enable_backward=False)
+def raster_extra(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
+                 cams: wp.array(dtype=RasterCam), width: int, height: int, near: wp.float64,
+                 far: wp.float64, offsets: wp.array(dtype=wp.int64), extra: wp.array(dtype=wp.int64),
+                 bbox: wp.array(dtype=wp.vec4i), unit0: wp.int64, stride: wp.int64,
+                 keys: wp.array(dtype=wp.int64)):
+    """The tiles beyond the first, numbered by ``offsets`` (the exclusive scan of ``extra``, the
+    per-face counts): thread i takes units unit0 + i, + stride, ... below their total, which is
+    read here, so the host need not wait for it; a binary search finds each unit's face."""
     last = offsets.shape[0] - 1
     stop = offsets[last] + extra[last]
-    unit = unit0 + wp.int64(i - nfirst)
+    unit = unit0 + wp.int64(wp.tid())
     while unit < stop:
         lo = int(0)
         hi = last
@@ -272,6 +272,13 @@ def raster(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
                 hi = mid - 1
         raster_tile(V, F, cams, width, height, near, far, bbox, lo, int(unit - offsets[lo]) + 1, keys)
         unit += stride
+
+
+@wp.kernel(enable_backward=False)
+def extra_tiles(tiles: wp.array(dtype=wp.int64), extra: wp.array(dtype=wp.int64)):
+    """Tiles beyond the first of each (camera, face)."""
+    i = wp.tid()
+    extra[i] = wp.max(tiles[i] - wp.int64(1), wp.int64(0))
 
 
 @wp.kernel(enable_backward=False)

@@ -111,7 +111,7 @@ def test_mesh_split_over_threads_equal_one_thread(splits, monkeypatch, model, me
     V, F = ck.scenes.default_mesh()
     got = ck.render_mesh(V, F, cam, W, H, method=method, device="cpu")
     assert max(splits) == 3
-    assert ("raster" if method == "raster" else ("curvecast" if model == "ParaPerspective" else "raycast")) in splits.names
+    assert ("share" if method == "raster" else ("curvecast" if model == "ParaPerspective" else "raycast")) in splits.names
     want = one_thread(monkeypatch, lambda: ck.render_mesh(V, F, cam, W, H, method=method,
                                                           device="cpu"))
     assert_identical(got, want)
@@ -140,7 +140,7 @@ def test_large_faces_split_over_threads(splits, monkeypatch):
                   [-1, -1, -0.3], [1.5, -0.5, 0.2], [0, 1.2, -0.1]], float)
     F = np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6]])
     got = ck.render_mesh(V, F, cam, 64, 48, method="raster", device="cpu")
-    assert max(splits) == 3 and "raster" in splits.names
+    assert max(splits) == 3 and "share" in splits.names
     want = one_thread(monkeypatch, lambda: ck.render_mesh(V, F, cam, 64, 48, method="raster",
                                                           device="cpu"))
     assert_identical(got, want)
