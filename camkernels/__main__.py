@@ -66,6 +66,8 @@ def main(argv: list[str] | None = None) -> int:
               f" {1e3 * (t2 - t1):7.1f} {'yes' if same else 'NO':>6s} | {method:>7s}"
               f" {int((mres.face >= 0).sum()):7d} {1e3 * (t4 - t3):7.1f} {'yes' if msame else 'NO':>6s}")
         del res4
+    print("Orthographic is the theory's unscaled camera (one world unit = one pixel), so the unit-size "
+          "scene covers a few pixels; ScaledOrthographic and the others frame it.")
     return 1 if bad else 0
 
 
