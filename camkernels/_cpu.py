@@ -16,12 +16,15 @@ import threading
 from concurrent.futures import ThreadPoolExecutor, wait
 from typing import Callable, Sequence
 
+import numpy as np
+
 #: Kernel threads (points, faces, pixels) below which a range is not worth its own thread.
 MIN_WORK = 1 << 15
 
 _pool: ThreadPoolExecutor | None = None
 _pool_size = 0
 _pool_lock = threading.Lock()
+
 
 def threads() -> int:
     """Threads for CPU launches: ``CAMKERNELS_CPU_THREADS`` or the usable cores."""
@@ -86,6 +89,30 @@ def run(tasks: Sequence[Callable[[], object]], modules: Sequence[object] = (),
     wait(futures)
     for f in futures:
         f.result()
+
+
+def merge_keys(bufs, k: int, spare, device: str) -> None:
+    """Merge the per-thread key buffers (sorted k-lists per pixel) into ``bufs[0]``; ``spare`` is
+    scratch for k > 1 (k = 1, the elementwise min, runs in place)."""
+    if len(bufs) == 1:
+        return
+    from . import _arrays
+    from .kernels import keys as kk
+
+    wp = _arrays.warp()
+    if k == 1 and str(device).startswith("cpu"):
+        out = bufs[0].numpy()  # shared with the Warp array: numpy's min is the faster loop
+        for b in bufs[1:]:
+            np.minimum(out, b.numpy(), out=out)
+        return
+    cur = bufs[0]
+    for b in bufs[1:]:
+        out = cur if k == 1 else spare
+        wp.launch(kk.merge_keys, dim=cur.shape[0] // k, inputs=[cur, b, k, out], device=device)
+        if out is not cur:
+            cur, spare = out, cur
+    if cur is not bufs[0]:
+        wp.copy(bufs[0], cur)
 
 
 def _after_fork_in_child() -> None:

@@ -291,10 +291,7 @@ def _raster(mesh: DeviceMesh, cams, args, cull: bool, depth, face, bary) -> None
 
         _cpu.run([partial(share, j, fr, buf) for j, (fr, buf) in
                   enumerate(zip(_cpu.split(m * nf, n), bufs))], [km], dev)
-        if n > 1:
-            from .points import _merge_keys
-
-            _merge_keys(bufs, 1, None, dev)
+        _cpu.merge_keys(bufs, 1, None, dev)
     _cpu.run([partial(wp.launch, km.raster_resolve, dim=b - a,
                       inputs=[mesh.V, mesh.F, rc, W, H, a, keys, depth, face, bary], device=dev)
               for a, b in _cpu.ranges(npix, dev)], [km], dev)

@@ -6,11 +6,10 @@ pixel-equal); see the README's conventions.
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Any
 
 import numpy as np
-
-from functools import partial
 
 from . import _arrays, _checks, _cpu, _render_args
 from .results import PointBuffers, Projection
@@ -33,29 +32,6 @@ def _resolve(keys, offset: int, depth, index, device: str) -> None:
     _cpu.run([partial(wp.launch, kp.resolve, dim=b - a,
                       inputs=[keys, wp.int64(offset), a, depth, index], device=device)
               for a, b in _cpu.ranges(keys.shape[0], device)], [kp], device)
-
-
-def _merge_keys(bufs, k: int, spare, device: str):
-    """Merge key buffers (sorted k-lists per pixel) into ``bufs[0]``; ``spare`` is scratch for
-    k > 1 (elementwise min, k = 1, runs in place)."""
-    wp = _arrays.warp()
-    from .kernels import keys as kk
-
-    if len(bufs) == 1:
-        return
-    if k == 1 and str(device).startswith("cpu"):
-        out = bufs[0].numpy()  # shared with the Warp array: numpy's min is the faster loop
-        for b in bufs[1:]:
-            np.minimum(out, b.numpy(), out=out)
-        return
-    cur = bufs[0]
-    for b in bufs[1:]:
-        out = cur if k == 1 else spare
-        wp.launch(kk.merge_keys, dim=cur.shape[0] // k, inputs=[cur, b, k, out], device=device)
-        if out is not cur:
-            cur, spare = out, cur
-    if cur is not bufs[0]:
-        wp.copy(bufs[0], cur)
 
 
 _NO_CAMERAS: dict = {}  # an empty parameter array per (kind, device): the single-camera launch
@@ -204,7 +180,7 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
                           inputs=[arr, cam0, cams, args.width, args.height, args.k, args.radius,
                                   args.near, args.far, a, buf], device=dev)
                   for (a, b), buf in zip(parts, bufs)], [kp], dev)
-        _merge_keys(bufs[:len(parts)], args.k, spare, dev)
+        _cpu.merge_keys(bufs[:len(parts)], args.k, spare, dev)
         if start == 0:
             _resolve(keys, 0, depth, index, dev)
             continue
