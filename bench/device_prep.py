@@ -1,7 +1,8 @@
 """Before a GPU visit: compile the Warp modules for Hopper (sm_90, CUBIN) into .device/warpcache so
 the lent machine finds them in its kernel cache instead of compiling (device time is scarce); the
 CPU modules too.
-Run from the repository root after the last kernel change: python bench/device_prep.py"""
+Run from the repository root after the last kernel change: python bench/device_prep.py
+(add --tuning for the ray caster variants of bench/tuning.py)"""
 
 import os
 import sys
@@ -23,4 +24,11 @@ for mod in (kp, km, kk):
         print(path)
     # and for the CPU (x86-64 there as here), so the cpu/cuda agreement tests start at once
     wp.load_module(mod, device="cpu")
+if "--tuning" in sys.argv:  # the ray caster variants of bench/tuning.py, one module each
+    sys.path.insert(0, os.path.join(root, "bench"))
+    import tuning  # noqa: E402
+
+    for kern in tuning.raycast_variants().values():
+        for path in wp.compile_aot_module(kern.module, arch=90, use_ptx=False):
+            print(path)
 sys.exit(0)

@@ -6,11 +6,14 @@
 #      (or "all": the tests, then the two headline benchmarks and bench/points_probe.py, in one call)
 # (.device/warpcache: CUDA kernels precompiled here by `python bench/device_prep.py`)
 #   3. (nothing to carry):                                   bash bench/device_run.sh bench
-#   (or "profile": ncu on the ray caster and the point render, compute-sanitizer memcheck)
+#   (or "profile": ncu on the ray caster and the point render, compute-sanitizer memcheck;
+#    "tune": bench/tuning.py's round schedules and ray caster variants, precompiled with
+#    `python bench/device_prep.py --tuning`). Several modes may be given: device_run.sh tune tests
 # Warp's CPU compiler is unpacked too, so the tests compare cpu and cuda:0 in one process.
 set -uo pipefail
 export PYTHONUNBUFFERED=1
-what=${1:-tests}
+modes=" ${*:-tests} "
+has() { [[ "$modes" == *" $1 "* ]] || { [[ "$modes" == *" all "* ]] && [[ "$1" == tests || "$1" == quick ]]; }; }
 OUT=${OUT:-/tmp/out}
 mkdir -p "$OUT"
 if [ ! -d /tmp/site/warp ]; then
@@ -26,7 +29,11 @@ python3 -m pip install -q --no-deps --no-build-isolation --no-index -e . > /dev/
 { nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
   python3 -c "import warp as wp; wp.config.log_level = wp.LOG_WARNING; wp.init(); print(wp.__version__, wp.get_devices(), 'cpu compiler:', wp.is_cpu_available())"
   date -u +%Y-%m-%dT%H:%MZ; } | tee -a "$OUT/gpu.txt"
-if [ "$what" = tests ] || [ "$what" = all ]; then
+if has tune; then
+  timeout ${TUNE_LIMIT:-150} python3 bench/tuning.py rounds --json "$OUT/tune_rounds.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/tune.txt"
+  timeout ${TUNE_LIMIT:-150} python3 bench/tuning.py raycast --json "$OUT/tune_raycast.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/tune.txt"
+fi
+if has tests; then
   # the whole suite on cuda:0 (the cpu device ran it on the build machine), then the
   # cross-device agreement tests with cpu and cuda:0 in one process
   t0=$(date +%s)
@@ -39,7 +46,7 @@ if [ "$what" = tests ] || [ "$what" = all ]; then
   echo "pytest cpu+cuda:0 agreement rc=$? in $(( $(date +%s) - t0 )) s" | tee -a "$OUT/tests_cross.txt"
   for f in tests tests_cross; do grep -E "passed|failed|error" "$OUT/$f.txt" | tail -n 2; grep -E "^FAILED|^ERROR" "$OUT/$f.txt" | head -n 15; done
 fi
-if [ "$what" = quick ] || [ "$what" = all ]; then
+if has quick; then
   timeout ${QUICK_LIMIT:-60} python3 bench/points.py --device cuda:0 --reference-max 0 --repeats 20 --n 100000000 \
     --width 1920 --height 1080 --json "$OUT/points_1e8.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/points_gpu.txt"
   timeout ${QUICK_LIMIT:-60} python3 bench/points.py --device cuda:0 --reference-max 0 --repeats 20 --n 100000000 \
@@ -49,7 +56,7 @@ if [ "$what" = quick ] || [ "$what" = all ]; then
   timeout ${QUICK_LIMIT:-60} python3 bench/points_probe.py --device cuda:0 --n 100000000 --width 1920 --height 1080 \
     --json "$OUT/probe_1e8.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/probe_gpu.txt"
 fi
-if [ "$what" = profile ]; then
+if has profile; then
   # Nsight Compute on one launch each of the ray caster and the point render kernel (speed of
   # light, memory workload, occupancy, launch statistics), then compute-sanitizer memcheck on a
   # small render of every model and both mesh methods (out-of-bounds or misaligned accesses)
@@ -75,7 +82,7 @@ print('memcheck script done')
 " > "$OUT/memcheck.txt" 2>&1; echo "memcheck rc=$?"; tail -n 5 "$OUT/memcheck.txt"
   grep -E "Duration|Memory Throughput|DRAM Throughput|L2 Hit|L1/TEX Hit|Achieved Occupancy|Theoretical Occupancy|Registers Per|Local Memory|Compute \(SM\) Throughput" "$OUT"/ncu_*.txt
 fi
-if [ "$what" = bench ]; then
+if has bench; then
   P="python3 bench/points.py --device cuda:0 --reference-max 0 --repeats 20"
   for args in "--n 100000000 --width 1920 --height 1080" \
               "--n 100000000 --width 1920 --height 1080 --cloud scene" \

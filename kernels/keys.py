@@ -30,18 +30,30 @@ def finite32(x: wp.float32) -> bool:
 
 
 @wp.func
-def depth_key(d: wp.float32, i: wp.int32) -> wp.int64:
-    """Key of (depth, index): order-preserving depth bits * 2^32 + index."""
+def depth_word(d: wp.float32) -> wp.int32:
+    """The float32 depth's bits made order-preserving: a key's high word."""
     b = wp.cast(d, wp.int32)
     if b < 0:
         b = b ^ _MAG
-    return wp.int64(b) * _WORD + wp.int64(i)
+    return b
+
+
+@wp.func
+def key_word(key: wp.int64) -> wp.int32:
+    """The high (depth) word of a key."""
+    return wp.int32(key >> wp.int64(32))
+
+
+@wp.func
+def depth_key(d: wp.float32, i: wp.int32) -> wp.int64:
+    """Key of (depth, index): order-preserving depth bits * 2^32 + index."""
+    return wp.int64(depth_word(d)) * _WORD + wp.int64(i)
 
 
 @wp.func
 def key_depth(key: wp.int64) -> wp.float32:
     """The float32 depth of a key."""
-    b = wp.int32(key >> wp.int64(32))
+    b = key_word(key)
     if b < 0:
         b = b ^ _MAG
     return wp.cast(b, wp.float32)

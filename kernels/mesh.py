@@ -449,8 +449,8 @@ def hit_key(s: wp.float64, f: int) -> wp.int64:
     return depth_key(d32, f)
 
 
-def _make_raycast(ray, Params):
-    @wp.kernel(enable_backward=False)
+def _make_raycast(ray, Params, **options):
+    @wp.kernel(enable_backward=False, **options)
     def raycast(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
                 items: wp.array(dtype=wp.int32), bvh: wp.uint64, cams: wp.array(dtype=Params),
                 span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d, box_hi: wp.vec3d,

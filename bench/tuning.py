@@ -1,0 +1,165 @@
+"""Tuning runs on the GPU for the two choices the code makes by measurement: the round schedule of
+the point render (``camkernels.points.FIRST_ROUND`` and ``TILE_SHIFT``) and the ray caster's
+register cap and block size (``kernels/mesh.py`` ``RAYCAST_OPTIONS``, ``camkernels.mesh.RAYCAST_BLOCK_DIM``).
+
+    python bench/tuning.py rounds --device cuda:0 --n 100000000 --width 1920 --height 1080
+    python bench/tuning.py raycast --device cuda:0 --faces 1000000 --width 1920 --height 1080
+
+Each configuration renders the benchmark's scene (bench/points.py, bench/mesh.py) and is checked
+bit for bit against the first configuration; printed: the median GPU time of the kernels of one
+call (Warp's CUDA activity timer) and of the wall time. The ray caster variants are separate Warp
+modules (``raycast_variants``), which ``bench/device_prep.py`` compiles ahead of a visit.
+Not a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, __file__.rsplit("/", 1)[0])
+
+#: Ray caster variants: (cuda_max_registers or None, block_dim).
+RAYCAST_VARIANTS = [(None, 256), (None, 128), (None, 64), (128, 256), (96, 256), (80, 256),
+                    (64, 256), (96, 128), (64, 128)]
+
+#: Point render schedules: (FIRST_ROUND on cuda, TILE_SHIFT).
+ROUND_VARIANTS = [(None, (3, 3)), (4, (3, 3)), (2, (3, 3)), (8, (3, 3)), (4, (3, 2)),
+                  (4, (4, 3)), (4, (2, 2)), (4, (4, 4))]
+
+
+def raycast_variants() -> dict:
+    """One ray-caster kernel (pinhole family) per variant, each in a module of its own."""
+    from camkernels.kernels import mesh as km
+
+    out = {}
+    for regs, block in RAYCAST_VARIANTS:
+        opts = {"module": "unique", "module_options": {"block_dim": block}}
+        if regs is not None:
+            opts["cuda_max_registers"] = regs
+        out[regs, block] = km._make_raycast(km.ray_from_stage, km.RayStage, **opts)
+    return out
+
+
+def gpu_ms(fn, repeats: int, sync) -> tuple[float, float, dict]:
+    """Median wall ms, median summed kernel ms of one call, and the median ms per kernel name."""
+    import warp as wp
+
+    fn()
+    sync()
+    walls, totals, per = [], [], {}
+    for _ in range(repeats):
+        sync()
+        t = time.perf_counter()
+        fn()
+        sync()
+        walls.append(time.perf_counter() - t)
+    for _ in range(repeats):
+        with wp.ScopedTimer("k", cuda_filter=wp.TIMING_KERNEL, synchronize=True, print=False) as st:
+            fn()
+        totals.append(sum(r.elapsed for r in st.timing_results))
+        names: dict = {}
+        for r in st.timing_results:
+            names[r.name] = names.get(r.name, 0.0) + r.elapsed
+        for k, v in names.items():
+            per.setdefault(k, []).append(v)
+    return (1e3 * statistics.median(walls), statistics.median(totals),
+            {k: statistics.median(v) for k, v in per.items()})
+
+
+def tune_rounds(a, dev, sync, rows) -> None:
+    import warp as wp
+
+    import camkernels as ck
+    from camkernels import scenes
+    from points import cloud
+
+    cam = scenes.default_cameras(a.width, a.height)["Pinhole"]
+    saved = dict(ck.points.FIRST_ROUND), ck.points.TILE_SHIFT
+    for kind in ("uniform", "scene"):
+        X = wp.array(cloud(a.n, kind), dtype=wp.float32, device=dev)
+        base = None
+        for first, shift in ROUND_VARIANTS:
+            ck.points.FIRST_ROUND["cuda"] = first
+            ck.points.TILE_SHIFT = shift
+            fn = lambda: ck.render_points(X, cam, a.width, a.height, device=dev, as_numpy=False)  # noqa: E731
+            wall, kern, per = gpu_ms(fn, a.repeats, sync)
+            got = fn()
+            got = (got.index.numpy(), got.depth.numpy())
+            same = base is None or (np.array_equal(got[0], base[0]) and np.array_equal(got[1], base[1]))
+            base = base or got
+            rows.append({"cloud": kind, "first_round": first, "tile_shift": shift, "wall_ms": wall,
+                         "kernels_ms": kern, "per_kernel_ms": per, "identical": same})
+            print(f"{kind:8s} first={first} tiles={shift}: kernels {kern:.3f} ms  wall {wall:.3f} ms  "
+                  f"identical={same}  " + " ".join(f"{k}={v:.3f}" for k, v in per.items()), flush=True)
+    ck.points.FIRST_ROUND.update(saved[0])
+    ck.points.TILE_SHIFT = saved[1]
+
+
+def tune_raycast(a, dev, sync, rows) -> None:
+    import camkernels as ck
+    from camkernels.kernels import mesh as km
+    from mesh import camera, height_field
+
+    V, F = height_field(a.faces)
+    cam = camera(a.width, a.height)
+    dm = ck.prepare_mesh(V, F, device=dev, bvh="sah")
+    dm.bvh()
+    saved = km.RAYCAST["stage"], ck.mesh.RAYCAST_BLOCK_DIM
+    base = None
+    for (regs, block), kern in raycast_variants().items():
+        km.RAYCAST["stage"] = kern
+        ck.mesh.RAYCAST_BLOCK_DIM = block
+        fn = lambda: ck.render_mesh(dm, None, cam, a.width, a.height, method="raycast", as_numpy=False)  # noqa: E731
+        wall, total, per = gpu_ms(fn, a.repeats, sync)
+        ray_ms = sum(v for k, v in per.items() if "raycast" in k)
+        got = fn()
+        got = tuple(x.numpy().tobytes() for x in (got.face, got.depth, got.bary))
+        same = base is None or got == base
+        base = base or got
+        rows.append({"cuda_max_registers": regs, "block_dim": block, "raycast_ms": ray_ms,
+                     "kernels_ms": total, "wall_ms": wall, "identical": same})
+        print(f"raycast regs={regs} block={block}: kernel {ray_ms:.3f} ms  wall {wall:.3f} ms  "
+              f"identical={same}", flush=True)
+    km.RAYCAST["stage"], ck.mesh.RAYCAST_BLOCK_DIM = saved
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("what", choices=["rounds", "raycast"])
+    ap.add_argument("--device", default="cuda:0")
+    ap.add_argument("--n", type=int, default=100_000_000)
+    ap.add_argument("--faces", type=int, default=1_000_000)
+    ap.add_argument("--width", type=int, default=1920)
+    ap.add_argument("--height", type=int, default=1080)
+    ap.add_argument("--repeats", type=int, default=15)
+    ap.add_argument("--json")
+    a = ap.parse_args(argv)
+
+    import warp as wp
+
+    wp.config.log_level = wp.LOG_WARNING
+    wp.init()
+    dev = str(wp.get_device(a.device))
+    info = {"device": wp.get_device(dev).name, "warp": wp.__version__,
+            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "argv": sys.argv[1:]}
+    print(info, flush=True)
+
+    def sync():
+        wp.synchronize_device(dev)
+
+    rows: list[dict] = []
+    (tune_rounds if a.what == "rounds" else tune_raycast)(a, dev, sync, rows)
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump({"info": info, "rows": rows}, f, indent=1, default=str)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
