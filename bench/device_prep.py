@@ -2,7 +2,7 @@
 the lent machine finds them in its kernel cache instead of compiling (device time is scarce); the
 CPU modules too.
 Run from the repository root after the last kernel change: python bench/device_prep.py
-(add --tuning for the ray caster variants of bench/tuning.py)"""
+(add --tuning for the ray caster variants of bench/tuning.py and bench/points_probe.py)"""
 
 import os
 import sys
@@ -24,11 +24,16 @@ for mod in (kp, km, kk):
         print(path)
     # and for the CPU (x86-64 there as here), so the cpu/cuda agreement tests start at once
     wp.load_module(mod, device="cpu")
+for path in wp.compile_aot_module(km.RAYCAST["stage"].module, arch=90, use_ptx=False):
+    print(path)  # the ray casters' own module
+wp.load_module(km.RAYCAST["stage"].module, device="cpu")
 if "--tuning" in sys.argv:  # the ray caster variants of bench/tuning.py, one module each
     sys.path.insert(0, os.path.join(root, "bench"))
     import tuning  # noqa: E402
 
-    for kern in tuning.raycast_variants().values():
-        for path in wp.compile_aot_module(kern.module, arch=90, use_ptx=False):
+    import points_probe  # noqa: E402
+
+    for mod in [k.module for k in tuning.raycast_variants().values()] + [points_probe]:
+        for path in wp.compile_aot_module(mod, arch=90, use_ptx=False):
             print(path)
 sys.exit(0)

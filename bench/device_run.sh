@@ -30,8 +30,9 @@ python3 -m pip install -q --no-deps --no-build-isolation --no-index -e . > /dev/
   python3 -c "import warp as wp; wp.config.log_level = wp.LOG_WARNING; wp.init(); print(wp.__version__, wp.get_devices(), 'cpu compiler:', wp.is_cpu_available())"
   date -u +%Y-%m-%dT%H:%MZ; } | tee -a "$OUT/gpu.txt"
 if has tune; then
-  timeout ${TUNE_LIMIT:-150} python3 bench/tuning.py rounds --json "$OUT/tune_rounds.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/tune.txt"
-  timeout ${TUNE_LIMIT:-150} python3 bench/tuning.py raycast --json "$OUT/tune_raycast.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/tune.txt"
+  for t in ${TUNE:-rounds raycast}; do
+    timeout ${TUNE_LIMIT:-150} python3 bench/tuning.py $t --json "$OUT/tune_$t.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/tune.txt"
+  done
 fi
 if has tests; then
   # the whole suite on cuda:0 (the cpu device ran it on the build machine), then the

@@ -12,6 +12,10 @@ Kernels (all 1D over the points, pinhole, keys in one int64 buffer, no resolve u
   key32x4    key32 with four points per thread, loads first (memory-level parallelism)
   key64      float64 projection, early depth test, atomic_min of the packed key
   key64_pre  key64 behind a float32 pre-test (skip when clearly behind the pixel's current depth)
+  rounds     key32 in rounds (4, 8, 16, ... points a pixel): between rounds ``tile_max`` takes
+             per 16 x 8 tile the largest depth word, each block of ``key32_shared`` loads these
+             64 KB of bounds into shared memory and drops a point above its tile's bound before
+             it reads the key buffer (the library's rounds keep the bounds in global memory)
 Results are printed (median of --repeats); --json writes them. Not a test.
 """
 
@@ -215,6 +219,50 @@ def key32x4(p: wp.array2d(dtype=wp.float32), M: wp.mat44f, f: wp.vec4f, w: int, 
         wp.atomic_min(keys, a3[0], k3)
 
 
+TABLE = 16384  # tile bounds a block of key32_shared keeps in shared memory (64 KB)
+BLOCK = 256
+
+
+@wp.kernel(enable_backward=False)
+def tile_max(keys: wp.array(dtype=wp.int64), w: int, h: int, sx: int, sy: int, cols: int,
+             bound: wp.array(dtype=wp.int32)):
+    """Largest depth word of tile t's keys."""
+    t = wp.tid()
+    ty = t / cols
+    tx = t - ty * cols
+    hi = wp.int32(-2147483648)
+    for r in range(ty << sy, wp.min((ty + 1) << sy, h)):
+        for c in range(tx << sx, wp.min((tx + 1) << sx, w)):
+            hi = wp.max(hi, wp.int32(keys[r * w + c] >> wp.int64(32)))
+    bound[t] = hi
+
+
+@wp.kernel(enable_backward=False)
+def key32_shared(p: wp.array2d(dtype=wp.float32), M: wp.mat44f, f: wp.vec4f, w: int, h: int,
+                 p0: int, p1: int, blocks: int, sx: int, sy: int, cols: int,
+                 bound: wp.array(dtype=wp.int32), keys: wp.array(dtype=wp.int64)):
+    """key32 over points p0..p1 (grid-stride), behind the tile bounds held in shared memory."""
+    b, lane = wp.tid()
+    table = wp.tile_load(bound, shape=TABLE, storage="shared")
+    i = p0 + b * BLOCK + lane
+    while i < p1:
+        c = M * wp.vec4f(p[i, 0], p[i, 1], p[i, 2], wp.float32(1.0))
+        z = c[2]
+        if z > wp.float32(0.0):
+            iz = wp.float32(1.0) / z
+            u = f[0] * (c[0] * iz) + f[2]
+            v = f[1] * (c[1] * iz) + f[3]
+            if u >= wp.float32(0.0) and u < wp.float32(w) and v >= wp.float32(0.0) and v < wp.float32(h):
+                cu = int(u)
+                cv = int(v)
+                if wp.cast(z, wp.int32) <= table[(cv >> sy) * cols + (cu >> sx)]:
+                    pix = cv * w + cu
+                    k = key_of(z, i)
+                    if k < keys[pix]:
+                        wp.atomic_min(keys, pix, k)
+        i += blocks * BLOCK
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--device", default="cuda:0")
@@ -224,6 +272,8 @@ def main(argv=None) -> int:
     ap.add_argument("--cloud", default="uniform", choices=["uniform", "scene"])
     ap.add_argument("--repeats", type=int, default=20)
     ap.add_argument("--warmup", type=int, default=3)
+    ap.add_argument("--blocks", default="264,396,1056",
+                    help="block counts of key32_shared (the H100 has 132 SMs)")
     ap.add_argument("--json")
     a = ap.parse_args(argv)
     wp.config.log_level = wp.LOG_WARNING
@@ -272,6 +322,34 @@ def main(argv=None) -> int:
         ("camkernels render_points (depth+index)",
          lambda: ck.render_points(Xd, cam, W, H, device=dev, as_numpy=False)),
     ]
+    sx, sy = 4, 3
+    cols = -(-W >> sx)
+    ntiles = cols * -(-H >> sy)
+    bound = wp.full(TABLE, 2**31 - 1, dtype=wp.int32, device=dev)
+
+    def rounds(blocks):
+        def go():
+            keys.fill_(big)
+            p0, size = 0, 4 * W * H
+            while p0 < a.n:
+                p1 = min(a.n, p0 + size)
+                if p0 == 0:
+                    wp.launch(key32, dim=p1, inputs=[Xd, M32, f32, W, H, keys], device=dev)
+                else:
+                    wp.launch(tile_max, dim=ntiles, inputs=[keys, W, H, sx, sy, cols, bound], device=dev)
+                    wp.launch_tiled(key32_shared, dim=[blocks], block_dim=BLOCK, device=dev,
+                                    inputs=[Xd, M32, f32, W, H, p0, p1, blocks, sx, sy, cols, bound, keys])
+                p0, size = p1, 2 * size
+        return go
+
+    if ntiles <= TABLE:
+        with_fill(launch(key32, M32, f32, W, H, keys))()
+        want = keys.numpy()
+        for blocks in [int(x) for x in a.blocks.split(",")]:
+            rounds(blocks)()
+            same = bool((keys.numpy() == want).all())
+            cases.append((f"rounds, bounds in shared memory, {blocks} blocks (same keys: {same})",
+                          rounds(blocks)))
     for name, fn in cases:
         t = timed(fn, a.repeats, a.warmup, sync)
         report(rows, name, a.n, t)

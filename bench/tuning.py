@@ -1,6 +1,6 @@
 """Tuning runs on the GPU for the two choices the code makes by measurement: the round schedule of
 the point render (``camkernels.points.FIRST_ROUND`` and ``TILE_SHIFT``) and the ray caster's
-register cap and block size (``kernels/mesh.py`` ``RAYCAST_OPTIONS``, ``camkernels.mesh.RAYCAST_BLOCK_DIM``).
+register cap and block size (``kernels/mesh.py`` ``RAYCAST_MAX_REGISTERS``, ``RAYCAST_BLOCK_DIM``).
 
     python bench/tuning.py rounds --device cuda:0 --n 100000000 --width 1920 --height 1080
     python bench/tuning.py raycast --device cuda:0 --faces 1000000 --width 1920 --height 1080
@@ -26,7 +26,8 @@ sys.path.insert(0, __file__.rsplit("/", 1)[0])
 
 #: Ray caster variants: (cuda_max_registers or None, block_dim).
 RAYCAST_VARIANTS = [(None, 256), (None, 128), (None, 64), (128, 256), (96, 256), (80, 256),
-                    (64, 256), (96, 128), (64, 128)]
+                    (64, 256), (96, 128), (64, 128), (128, 128), (112, 128), (80, 128), (72, 128),
+                    (96, 64), (128, 64)]
 
 #: Point render schedules: (FIRST_ROUND on cuda, TILE_SHIFT).
 ROUND_VARIANTS = [(None, (3, 3)), (4, (3, 3)), (2, (3, 3)), (8, (3, 3)), (4, (3, 2)),
@@ -39,7 +40,7 @@ def raycast_variants() -> dict:
 
     out = {}
     for regs, block in RAYCAST_VARIANTS:
-        opts = {"module": "unique", "module_options": {"block_dim": block}}
+        opts = {"module": "unique", "module_options": {"fuse_fp": False, "block_dim": block}}
         if regs is not None:
             opts["cuda_max_registers"] = regs
         out[regs, block] = km._make_raycast(km.ray_from_stage, km.RayStage, **opts)
@@ -110,11 +111,11 @@ def tune_raycast(a, dev, sync, rows) -> None:
     cam = camera(a.width, a.height)
     dm = ck.prepare_mesh(V, F, device=dev, bvh="sah")
     dm.bvh()
-    saved = km.RAYCAST["stage"], ck.mesh.RAYCAST_BLOCK_DIM
+    saved = km.RAYCAST["stage"], km.RAYCAST_BLOCK_DIM
     base = None
     for (regs, block), kern in raycast_variants().items():
         km.RAYCAST["stage"] = kern
-        ck.mesh.RAYCAST_BLOCK_DIM = block
+        km.RAYCAST_BLOCK_DIM = block
         fn = lambda: ck.render_mesh(dm, None, cam, a.width, a.height, method="raycast", as_numpy=False)  # noqa: E731
         wall, total, per = gpu_ms(fn, a.repeats, sync)
         ray_ms = sum(v for k, v in per.items() if "raycast" in k)
@@ -126,7 +127,7 @@ def tune_raycast(a, dev, sync, rows) -> None:
                      "kernels_ms": total, "wall_ms": wall, "identical": same})
         print(f"raycast regs={regs} block={block}: kernel {ray_ms:.3f} ms  wall {wall:.3f} ms  "
               f"identical={same}", flush=True)
-    km.RAYCAST["stage"], ck.mesh.RAYCAST_BLOCK_DIM = saved
+    km.RAYCAST["stage"], km.RAYCAST_BLOCK_DIM = saved
 
 
 def main(argv=None) -> int:

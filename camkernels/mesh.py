@@ -23,8 +23,6 @@ CURVE_PIECES = 16
 PIXELS_PER_SPLIT_FACE = 8
 #: Threads of the GPU launch that strides over the tiles beyond each face's first.
 EXTRA_GRID = 1 << 18
-#: Threads per block of the ray caster's launch (the kernel module is compiled for it).
-RAYCAST_BLOCK_DIM = 256
 _BOX_PAD = 1e-6  # relative enlargement of the float32 BVH boxes around the float64 faces
 
 
@@ -348,8 +346,9 @@ def _raycast(mesh: DeviceMesh, cams, args, cull, empty_mesh, depth, face, bary) 
     _cpu.run([partial(wp.launch, km.RAYCAST[which], dim=b - a,
                       inputs=[mesh.V, mesh.F, items, wp.uint64(bvh_id), params, span_arr, box[0],
                               box[1], W, H, args.near, args.far, lo, hi, int(cull), a, depth,
-                              face, bary], device=dev, block_dim=RAYCAST_BLOCK_DIM)
-              for a, b in _cpu.ranges(m * H * W, dev, min_work=_cpu.MIN_WORK // 8)], [km], dev)
+                              face, bary], device=dev, block_dim=km.RAYCAST_BLOCK_DIM)
+              for a, b in _cpu.ranges(m * H * W, dev, min_work=_cpu.MIN_WORK // 8)],
+             [km, km.RAYCAST[which].module], dev)
 
 
 def _ray_box(mesh: DeviceMesh):

@@ -62,7 +62,7 @@ def kernel_params(camera):
 #: rounds goes in one. None: always one round. On the CPU the bound test costs more than the
 #: cache misses it saves (10^7 points into 640 x 480 on 2 cores: 238 ms with rounds, 207 ms
 #: without), so the CPU renders in one round unless this is changed.
-FIRST_ROUND: dict[str, float | None] = {"cpu": None, "cuda": 4}
+FIRST_ROUND: dict[str, float | None] = {"cpu": None, "cuda": None}
 #: Screen tiles of the round bounds: 2^3 x 2^3 pixels (the bounds of a 1920 x 1080 image are
 #: then 130 KB, which stays in a GPU's L1 cache).
 TILE_SHIFT = (3, 3)

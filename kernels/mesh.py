@@ -505,9 +505,18 @@ def _make_raycast(ray, Params, **options):
     return raycast
 
 
+#: The ray casters have a module of their own, compiled for blocks of RAYCAST_BLOCK_DIM threads
+#: with at most RAYCAST_MAX_REGISTERS registers a thread: Warp's BVH traversal and the float64
+#: ray state otherwise take 144 registers, and the caster runs at 10% occupancy (on an H100,
+#: 10^6 faces at 1920 x 1080: 1.85 ms uncapped in blocks of 256, 0.94 ms capped; bench/tuning.py).
+RAYCAST_BLOCK_DIM = 128
+RAYCAST_MAX_REGISTERS = 96
+RAYCAST_MODULE = "camkernels.kernels.raycast"
+wp.set_module_options({"fuse_fp": False, "block_dim": RAYCAST_BLOCK_DIM}, module=RAYCAST_MODULE)
+_RAYCAST_OPTIONS = {"module": RAYCAST_MODULE, "cuda_max_registers": RAYCAST_MAX_REGISTERS}
 RAYCAST = {
-    "stage": _make_raycast(ray_from_stage, RayStage),
-    "projective_at_infinity": _make_raycast(ray_at_infinity, InfRays),
+    "stage": _make_raycast(ray_from_stage, RayStage, **_RAYCAST_OPTIONS),
+    "projective_at_infinity": _make_raycast(ray_at_infinity, InfRays, **_RAYCAST_OPTIONS),
 }
 
 

@@ -333,7 +333,6 @@ def test_round_schedule():
         assert r == [(0, 200), (200, 600), (600, 1400), (1400, 1500)]
     with first_round(None):
         assert ck.points.rounds(10**9, 100, "cpu") == [(0, 10**9)]  # the CPU default: one round
-        assert len(ck.points.rounds(10**9, 100, "cuda:0")) > 1
 
 
 @pytest.mark.parametrize("device", DEVICES)
