@@ -28,6 +28,8 @@ sys.path.insert(0, __file__.rsplit("/", 1)[0])
 RAYCAST_VARIANTS = [(None, 256), (None, 128), (None, 64), (128, 256), (96, 256), (80, 256),
                     (64, 256), (96, 128), (64, 128), (128, 128), (112, 128), (80, 128), (72, 128),
                     (96, 64), (128, 64)]
+#: Thread tiles of the ray caster tried with the library's register cap and block (None: rows).
+RAYCAST_TILES = [(8, 4), (4, 8), (16, 8), (32, 4)]
 
 #: Point render schedules: (FIRST_ROUND on cuda, TILE_SHIFT).
 ROUND_VARIANTS = [(None, (3, 3)), (4, (3, 3)), (2, (3, 3)), (8, (3, 3)), (4, (3, 2)),
@@ -128,6 +130,19 @@ def tune_raycast(a, dev, sync, rows) -> None:
         print(f"raycast regs={regs} block={block}: kernel {ray_ms:.3f} ms  wall {wall:.3f} ms  "
               f"identical={same}", flush=True)
     km.RAYCAST["stage"], km.RAYCAST_BLOCK_DIM = saved
+    for tile in RAYCAST_TILES:
+        km.RAYCAST_TILE = tile
+        fn = lambda: ck.render_mesh(dm, None, cam, a.width, a.height, method="raycast", as_numpy=False)  # noqa: E731
+        wall, total, per = gpu_ms(fn, a.repeats, sync)
+        ray_ms = sum(v for k, v in per.items() if "raycast" in k)
+        got = fn()
+        same = tuple(x.numpy().tobytes() for x in (got.face, got.depth, got.bary)) == base
+        rows.append({"cuda_max_registers": km.RAYCAST_MAX_REGISTERS, "block_dim": km.RAYCAST_BLOCK_DIM,
+                     "tile": tile, "raycast_ms": ray_ms, "kernels_ms": total, "wall_ms": wall,
+                     "identical": same})
+        print(f"raycast library kernel, thread tile {tile}: kernel {ray_ms:.3f} ms  wall {wall:.3f} ms  "
+              f"identical={same}", flush=True)
+    km.RAYCAST_TILE = None
 
 
 def main(argv=None) -> int:

@@ -343,11 +343,15 @@ def _raycast(mesh: DeviceMesh, cams, args, cull, empty_mesh, depth, face, bary) 
     lo, hi = cams[0].depth_domain
     box = _ray_box(mesh)
     span_arr = wp.array(spans, dtype=wp.float64, device=dev)
+    tw, th = km.RAYCAST_TILE or (W, 1)
+    cols = -(-W // tw)
+    per_camera = cols * -(-H // th) * tw * th
+    tiles = wp.vec4i(tw, th, cols, per_camera)
     _cpu.run([partial(wp.launch, km.RAYCAST[which], dim=b - a,
                       inputs=[mesh.V, mesh.F, items, wp.uint64(bvh_id), params, span_arr, box[0],
-                              box[1], W, H, args.near, args.far, lo, hi, int(cull), a, depth,
-                              face, bary], device=dev, block_dim=km.RAYCAST_BLOCK_DIM)
-              for a, b in _cpu.ranges(m * H * W, dev, min_work=_cpu.MIN_WORK // 8)],
+                              box[1], W, H, args.near, args.far, lo, hi, int(cull), tiles, a,
+                              depth, face, bary], device=dev, block_dim=km.RAYCAST_BLOCK_DIM)
+              for a, b in _cpu.ranges(m * per_camera, dev, min_work=_cpu.MIN_WORK // 8)],
              [km, km.RAYCAST[which].module], dev)
 
 

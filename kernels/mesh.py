@@ -455,16 +455,24 @@ def _make_raycast(ray, Params, **options):
                 items: wp.array(dtype=wp.int32), bvh: wp.uint64, cams: wp.array(dtype=Params),
                 span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d, box_hi: wp.vec3d,
                 width: int, height: int, near: wp.float64,
-                far: wp.float64, lo: wp.float64, hi: wp.float64, cull: int, t0: int,
-                depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
+                far: wp.float64, lo: wp.float64, hi: wp.float64, cull: int, tiles: wp.vec4i,
+                t0: int, depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
                 bary: wp.array2d(dtype=wp.float32)):
-        """One ray per pixel centre (pixel t0 + thread); the nearest exact float64 hit's key."""
-        i = wp.tid() + t0
-        hw = height * width
-        ci = i / hw
-        pix = i - ci * hw
-        row = pix / width
-        col = pix - row * width
+        """One ray per pixel centre; the nearest exact float64 hit's key. Thread t0 + tid is
+        pixel t % (tw th) of tile t / (tw th) (``tiles`` = tw, th, tiles a row, threads a camera;
+        tiles of width x 1 are the row-major order); threads beyond the image do nothing."""
+        t = wp.tid() + t0
+        ci = t / tiles[3]
+        j = t - ci * tiles[3]
+        tn = tiles[0] * tiles[1]
+        tile = j / tn
+        o = j - tile * tn
+        ty = tile / tiles[2]
+        row = ty * tiles[1] + o / tiles[0]
+        col = (tile - ty * tiles[2]) * tiles[0] + o - (o / tiles[0]) * tiles[0]
+        if row >= height or col >= width:
+            return
+        i = (ci * height + row) * width + col
         rd = ray(cams[ci], wp.float64(col) + wp.float64(0.5), wp.float64(row) + wp.float64(0.5))
         O = wp.vec3d(rd[0, 0], rd[0, 1], rd[0, 2])
         D = wp.vec3d(rd[1, 0], rd[1, 1], rd[1, 2])
@@ -511,6 +519,9 @@ def _make_raycast(ray, Params, **options):
 #: 10^6 faces at 1920 x 1080: 1.85 ms uncapped in blocks of 256, 0.94 ms capped; bench/tuning.py).
 RAYCAST_BLOCK_DIM = 128
 RAYCAST_MAX_REGISTERS = 96
+#: Pixels of a ray caster's thread tile (columns, rows): a warp's rays are then neighbours in
+#: both directions; None: row-major order.
+RAYCAST_TILE = None
 RAYCAST_MODULE = "camkernels.kernels.raycast"
 wp.set_module_options({"fuse_fp": False, "block_dim": RAYCAST_BLOCK_DIM}, module=RAYCAST_MODULE)
 _RAYCAST_OPTIONS = {"module": RAYCAST_MODULE, "cuda_max_registers": RAYCAST_MAX_REGISTERS}

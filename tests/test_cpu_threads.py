@@ -10,7 +10,8 @@ from camkernels import _cpu, reference
 
 from _impls import DEVICES
 
-pytestmark = pytest.mark.skipif("cpu" not in DEVICES, reason="Warp's CPU compiler is not available")
+pytestmark = pytest.mark.skipif(
+    "cpu" not in DEVICES, reason="the cpu device is not under test (CAMKERNELS_DEVICES, or no CPU compiler)")
 
 W, H = 24, 18
 

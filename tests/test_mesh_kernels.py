@@ -347,3 +347,24 @@ def test_batch_size_guards():
     cam = ck.Pinhole.from_intrinsics(f=1)
     with pytest.raises(ValueError, match="2\\*\\*31 pixels"):
         ck.render_mesh(np.eye(3), np.array([[0, 1, 2]]), [cam] * 300, 4096, 2048)
+
+
+@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("tile", [(8, 4), (5, 3), (64, 2)])
+def test_ray_caster_thread_tiles_give_the_same_buffers(device, tile, monkeypatch):
+    """Threads walking the image in tiles (partial tiles at the borders, batches, the line
+    camera) give the row-major caster's buffers: every pixel once, none outside."""
+    V, F = ck.scenes.default_mesh()
+    P2, S2 = ck.scenes.default_polygon_2d()
+    cams = ck.scenes.default_cameras(37, 23)
+    for name in ("Pinhole", "LinearPushbroom", "ProjectiveCamera(at infinity)", "LineCamera"):
+        cam = cams[name]
+        two = cam.world_dim == 2
+        Vx, Fx, h = (P2, S2, None) if two else (V, F, 23)
+        monkeypatch.setattr(km, "RAYCAST_TILE", None)
+        want = ck.render_mesh(Vx, Fx, [cam, cam], 37, h, method="raycast", device=device)
+        monkeypatch.setattr(km, "RAYCAST_TILE", tile)
+        got = ck.render_mesh(Vx, Fx, [cam, cam], 37, h, method="raycast", device=device)
+        assert (want.face >= 0).any()
+        for a in ("face", "depth", "bary"):
+            np.testing.assert_array_equal(getattr(got, a), getattr(want, a), err_msg=f"{name} {a}")

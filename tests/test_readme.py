@@ -25,7 +25,7 @@ def test_main_job_runs_and_checks_every_model(capsys):
     """``python -m camkernels`` (the README's first command) at a small size: every model is
     rendered on the Warp CPU kernels and agrees with the reference (exit status 0)."""
     if "cpu" not in DEVICES:
-        pytest.skip("Warp's CPU compiler is not available")
+        pytest.skip("the cpu device is not under test (CAMKERNELS_DEVICES, or no CPU compiler)")
     assert main(["--width", "40", "--height", "30", "--points", "3000"]) == 0
     out = capsys.readouterr().out
     for name in ck.scenes.default_cameras(8, 8):
