@@ -59,9 +59,10 @@ def kernel_params(camera):
 
 #: Rounds of a dense render, per device kind: the first round takes this many points per key
 #: slot of one camera, each later round twice the one before; a chunk smaller than two first
-#: rounds goes in one. None: always one round. On the CPU the bound test costs more than the
-#: cache misses it saves (10^7 points into 640 x 480 on 2 cores: 238 ms with rounds, 207 ms
-#: without), so the CPU renders in one round unless this is changed.
+#: rounds goes in one. None: always one round. Measured, the bound test costs more than the key
+#: reads it saves on both devices (CPU, 10^7 points into 640 x 480 on 2 cores: 238 ms with rounds
+#: from 4, 207 ms without; H100, 10^8 points into 1920 x 1080: 1.33 ms against 1.12 ms; see
+#: bench/RESULTS.md), so both render in one round unless this is changed.
 FIRST_ROUND: dict[str, float | None] = {"cpu": None, "cuda": None}
 #: Screen tiles of the round bounds: 2^3 x 2^3 pixels (the bounds of a 1920 x 1080 image are
 #: then 130 KB, which stays in a GPU's L1 cache).
@@ -167,10 +168,10 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
 
     One pass per chunk: each drawable point's key ``(depth32, index)`` goes into the pixels it
     covers by ``atomic_min`` (an atomic-min cascade for k > 1) after an early depth test, then a
-    resolve pass decodes the keys. A dense chunk (at least ``2 * FIRST_ROUND`` points per pixel)
-    goes in rounds: between them, per 8 x 8 pixel tile, the farthest last key is recorded, and
-    later points farther than that are dropped before they touch the key buffer (exact: such a
-    point cannot own a pixel). Chunks are merged by (depth, global index), so results are
+    resolve pass decodes the keys. With ``FIRST_ROUND`` set, a dense chunk goes in rounds:
+    between them, per 8 x 8 pixel tile, the farthest last key is recorded, and later points
+    farther than that are dropped before they touch the key buffer (exact: such a point cannot
+    own a pixel). Chunks are merged by (depth, global index), so results are
     identical to a single pass. Semantics as ``reference.render_points``.
 
     Args:
