@@ -7,7 +7,7 @@
 # (.device/warpcache: CUDA kernels precompiled here by `python bench/device_prep.py`)
 #   3. (nothing to carry):                                   bash bench/device_run.sh bench
 #   (or "profile": ncu on the ray caster and the point render, compute-sanitizer memcheck;
-#    "tune": bench/tuning.py's round schedules and ray caster variants, precompiled with
+#    "tune": bench/tuning.py's ray caster variants, precompiled with
 #    `python bench/device_prep.py --tuning`). Several modes may be given: device_run.sh tune tests
 # Warp's CPU compiler is unpacked too, so the tests compare cpu and cuda:0 in one process.
 set -uo pipefail
@@ -30,7 +30,7 @@ python3 -m pip install -q --no-deps --no-build-isolation --no-index -e . > /dev/
   python3 -c "import warp as wp; wp.config.log_level = wp.LOG_WARNING; wp.init(); print(wp.__version__, wp.get_devices(), 'cpu compiler:', wp.is_cpu_available())"
   date -u +%Y-%m-%dT%H:%MZ; } | tee -a "$OUT/gpu.txt"
 if has tune; then
-  for t in ${TUNE:-rounds raycast}; do
+  for t in ${TUNE:-raycast}; do
     timeout ${TUNE_LIMIT:-150} python3 bench/tuning.py $t --json "$OUT/tune_$t.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/tune.txt"
   done
 fi

@@ -1,15 +1,14 @@
-"""Tuning runs on the GPU for the two choices the code makes by measurement: the round schedule of
-the point render (``camkernels.points.FIRST_ROUND`` and ``TILE_SHIFT``) and the ray caster's
-register cap and block size (``kernels/mesh.py`` ``RAYCAST_MAX_REGISTERS``, ``RAYCAST_BLOCK_DIM``).
+"""Tuning run on the GPU for the choices the ray caster makes by measurement: its register cap,
+block size and thread tile (``kernels/mesh.py`` ``RAYCAST_MAX_REGISTERS``, ``RAYCAST_BLOCK_DIM``,
+``RAYCAST_TILE``).
 
-    python bench/tuning.py rounds --device cuda:0 --n 100000000 --width 1920 --height 1080
     python bench/tuning.py raycast --device cuda:0 --faces 1000000 --width 1920 --height 1080
 
-Each configuration renders the benchmark's scene (bench/points.py, bench/mesh.py) and is checked
-bit for bit against the first configuration; printed: the median GPU time of the kernels of one
-call (Warp's CUDA activity timer) and of the wall time. The ray caster variants are separate Warp
-modules (``raycast_variants``), which ``bench/device_prep.py`` compiles ahead of a visit.
-Not a test.
+Each configuration renders bench/mesh.py's height field and is checked bit for bit against the
+first; printed: the median GPU time of the caster's kernel (Warp's CUDA activity timer) and the
+median wall time of a call. The variants are separate Warp modules (``raycast_variants``), which
+``python bench/device_prep.py --tuning`` compiles ahead of a visit. (A ``rounds`` mode tuned the
+point render's rounds, measured slower and removed: bench/RESULTS.md.) Not a test.
 """
 
 from __future__ import annotations
@@ -20,7 +19,6 @@ import statistics
 import sys
 import time
 
-import numpy as np
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
 
@@ -30,11 +28,6 @@ RAYCAST_VARIANTS = [(None, 256), (None, 128), (None, 64), (128, 256), (96, 256),
                     (96, 64), (128, 64)]
 #: Thread tiles of the ray caster tried with the library's register cap and block (None: rows).
 RAYCAST_TILES = [(8, 4), (4, 8), (16, 8), (32, 4)]
-
-#: Point render schedules: (FIRST_ROUND on cuda, TILE_SHIFT).
-ROUND_VARIANTS = [(None, (3, 3)), (4, (3, 3)), (2, (3, 3)), (8, (3, 3)), (4, (3, 2)),
-                  (4, (4, 3)), (4, (2, 2)), (4, (4, 4))]
-
 
 def raycast_variants() -> dict:
     """One ray-caster kernel (pinhole family) per variant, each in a module of its own."""
@@ -75,35 +68,6 @@ def gpu_ms(fn, repeats: int, sync) -> tuple[float, float, dict]:
             {k: statistics.median(v) for k, v in per.items()})
 
 
-def tune_rounds(a, dev, sync, rows) -> None:
-    import warp as wp
-
-    import camkernels as ck
-    from camkernels import scenes
-    from points import cloud
-
-    cam = scenes.default_cameras(a.width, a.height)["Pinhole"]
-    saved = dict(ck.points.FIRST_ROUND), ck.points.TILE_SHIFT
-    for kind in ("uniform", "scene"):
-        X = wp.array(cloud(a.n, kind), dtype=wp.float32, device=dev)
-        base = None
-        for first, shift in ROUND_VARIANTS:
-            ck.points.FIRST_ROUND["cuda"] = first
-            ck.points.TILE_SHIFT = shift
-            fn = lambda: ck.render_points(X, cam, a.width, a.height, device=dev, as_numpy=False)  # noqa: E731
-            wall, kern, per = gpu_ms(fn, a.repeats, sync)
-            got = fn()
-            got = (got.index.numpy(), got.depth.numpy())
-            same = base is None or (np.array_equal(got[0], base[0]) and np.array_equal(got[1], base[1]))
-            base = base or got
-            rows.append({"cloud": kind, "first_round": first, "tile_shift": shift, "wall_ms": wall,
-                         "kernels_ms": kern, "per_kernel_ms": per, "identical": same})
-            print(f"{kind:8s} first={first} tiles={shift}: kernels {kern:.3f} ms  wall {wall:.3f} ms  "
-                  f"identical={same}  " + " ".join(f"{k}={v:.3f}" for k, v in per.items()), flush=True)
-    ck.points.FIRST_ROUND.update(saved[0])
-    ck.points.TILE_SHIFT = saved[1]
-
-
 def tune_raycast(a, dev, sync, rows) -> None:
     import camkernels as ck
     from camkernels.kernels import mesh as km
@@ -113,7 +77,8 @@ def tune_raycast(a, dev, sync, rows) -> None:
     cam = camera(a.width, a.height)
     dm = ck.prepare_mesh(V, F, device=dev, bvh="sah")
     dm.bvh()
-    saved = km.RAYCAST["stage"], km.RAYCAST_BLOCK_DIM
+    saved = km.RAYCAST["stage"], km.RAYCAST_BLOCK_DIM, km.RAYCAST_TILE
+    km.RAYCAST_TILE = None  # the variants in row-major order, as first measured
     base = None
     for (regs, block), kern in raycast_variants().items():
         km.RAYCAST["stage"] = kern
@@ -129,7 +94,7 @@ def tune_raycast(a, dev, sync, rows) -> None:
                      "kernels_ms": total, "wall_ms": wall, "identical": same})
         print(f"raycast regs={regs} block={block}: kernel {ray_ms:.3f} ms  wall {wall:.3f} ms  "
               f"identical={same}", flush=True)
-    km.RAYCAST["stage"], km.RAYCAST_BLOCK_DIM = saved
+    km.RAYCAST["stage"], km.RAYCAST_BLOCK_DIM = saved[:2]
     for tile in RAYCAST_TILES:
         km.RAYCAST_TILE = tile
         fn = lambda: ck.render_mesh(dm, None, cam, a.width, a.height, method="raycast", as_numpy=False)  # noqa: E731
@@ -142,14 +107,13 @@ def tune_raycast(a, dev, sync, rows) -> None:
                      "identical": same})
         print(f"raycast library kernel, thread tile {tile}: kernel {ray_ms:.3f} ms  wall {wall:.3f} ms  "
               f"identical={same}", flush=True)
-    km.RAYCAST_TILE = None
+    km.RAYCAST_TILE = saved[2]
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("what", choices=["rounds", "raycast"])
+    ap.add_argument("what", choices=["raycast"])
     ap.add_argument("--device", default="cuda:0")
-    ap.add_argument("--n", type=int, default=100_000_000)
     ap.add_argument("--faces", type=int, default=1_000_000)
     ap.add_argument("--width", type=int, default=1920)
     ap.add_argument("--height", type=int, default=1080)
@@ -170,7 +134,7 @@ def main(argv=None) -> int:
         wp.synchronize_device(dev)
 
     rows: list[dict] = []
-    (tune_rounds if a.what == "rounds" else tune_raycast)(a, dev, sync, rows)
+    tune_raycast(a, dev, sync, rows)
     if a.json:
         with open(a.json, "w") as f:
             json.dump({"info": info, "rows": rows}, f, indent=1, default=str)

@@ -6,7 +6,6 @@ pixel-equal); see the README's conventions.
 
 from __future__ import annotations
 
-import math
 from functools import partial
 from typing import Any
 
@@ -55,58 +54,6 @@ def kernel_params(camera):
     """The point kernels' parameters (a ``Params`` struct of its kind) of a camera, made once."""
     kc, _ = _kernels()
     return camera._memo("point_params", lambda: kc.KINDS[camera.kind].params(camera))
-
-
-#: Rounds of a dense render, per device kind: the first round takes this many points per key
-#: slot of one camera, each later round twice the one before; a chunk smaller than two first
-#: rounds goes in one. None: always one round. Measured, the bound test costs more than the key
-#: reads it saves on both devices (CPU, 10^7 points into 640 x 480 on 2 cores: 238 ms with rounds
-#: from 4, 207 ms without; H100, 10^8 points into 1920 x 1080: 1.33 ms against 1.12 ms; see
-#: bench/RESULTS.md), so both render in one round unless this is changed.
-FIRST_ROUND: dict[str, float | None] = {"cpu": None, "cuda": None}
-#: Screen tiles of the round bounds: 2^3 x 2^3 pixels (the bounds of a 1920 x 1080 image are
-#: then 130 KB, which stays in a GPU's L1 cache).
-TILE_SHIFT = (3, 3)
-
-
-def rounds(n: int, per_camera: int, device: str) -> list[tuple[int, int]]:
-    """The point ranges [p0, p1) of the rounds of a chunk of n points on ``device``
-    (``per_camera`` key slots per camera): one round for a sparse cloud, else rounds doubling
-    from ``FIRST_ROUND`` points a slot."""
-    first = FIRST_ROUND["cpu" if str(device).startswith("cpu") else "cuda"]
-    if first is None or n == 0:
-        return [(0, n)]
-    size = max(1, math.ceil(first * per_camera))
-    if n < 2 * size:
-        return [(0, n)]
-    out, a = [], 0
-    while a < n:
-        out.append((a, min(n, a + size)))
-        a, size = a + size, 2 * size
-    return out
-
-
-def _tiles(args, device: str, *, bound: bool):
-    """The screen tiles of a render, with a bound array per camera and tile (or none)."""
-    wp = _arrays.warp()
-    _, kp = _kernels()
-    t = kp.Tiles()
-    t.sx, t.sy = TILE_SHIFT
-    t.cols = -(-args.width >> t.sx)
-    t.per_camera = t.cols * -(-args.height >> t.sy)
-    t.bound = wp.empty(len(args.cameras) * t.per_camera if bound else 0, dtype=wp.int32,
-                       device=device)
-    return t
-
-
-def _tile_bounds(bufs, tiles, args, device: str) -> None:
-    """Record the tile bounds of each key buffer (one CPU thread per buffer)."""
-    wp = _arrays.warp()
-    _, kp = _kernels()
-    _cpu.run([partial(wp.launch, kp.tile_bounds, dim=t.bound.shape[0],
-                      inputs=[b, args.width, args.height, args.k, t, 0], device=device)
-              for b, t in zip(bufs, tiles)], [kp], device)
-
 
 
 def project_points(points: Any, camera: Any, *, near: float | None = None,
@@ -168,10 +115,7 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
 
     One pass per chunk: each drawable point's key ``(depth32, index)`` goes into the pixels it
     covers by ``atomic_min`` (an atomic-min cascade for k > 1) after an early depth test, then a
-    resolve pass decodes the keys. With ``FIRST_ROUND`` set, a dense chunk goes in rounds:
-    between them, per 8 x 8 pixel tile, the farthest last key is recorded, and later points
-    farther than that are dropped before they touch the key buffer (exact: such a point cannot
-    own a pixel). Chunks are merged by (depth, global index), so results are
+    resolve pass decodes the keys. Chunks are merged by (depth, global index), so results are
     identical to a single pass. Semantics as ``reference.render_points``.
 
     Args:
@@ -216,38 +160,27 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
         _resolve(keys, 0, depth, index, dev)
     tmp = None
     bufs = [keys]
-    bounds: list = []  # the tiles and bounds of bufs[j], made when a second round needs them
-    unbounded = _tiles(args, dev, bound=False)
     spare = None
     for start in range(0, n, chunk):
         stop = min(n, start + chunk)
         arr = _arrays.rows(pts, start, stop, dev)
-        kern = kp.RENDER[args.cameras[0].kind, arr.dtype]
+        # on the CPU, ranges of the launch run on all cores, each into its own key buffer
+        # (worth it once each range has about a point per slot; at most 1 GiB of extra keys)
+        parts = _cpu.ranges(m * (stop - start), dev, min_work=max(_cpu.MIN_WORK, slots),
+                            most=1 + (1 << 30) // (8 * slots))
+        while len(bufs) < len(parts):
+            bufs.append(kp.empty_keys(slots, dev))
         if start > 0:
             for b in bufs:
                 b.fill_(int(np.iinfo(np.int64).max))
-        used = 1
-        for r, (p0, p1) in enumerate(rounds(stop - start, slots // m, dev)):
-            if r > 0:
-                while len(bounds) < used:
-                    bounds.append(_tiles(args, dev, bound=True))
-                _tile_bounds(bufs[:used], bounds, args, dev)
-            # on the CPU, ranges of the launch run on all cores, each into its own key buffer
-            # (worth it once each range has about a point per slot; at most 1 GiB of extra keys)
-            parts = _cpu.ranges(m * (p1 - p0), dev, min_work=max(_cpu.MIN_WORK, slots),
-                                most=1 + (1 << 30) // (8 * slots))
-            while len(bufs) < len(parts):
-                bufs.append(kp.empty_keys(slots, dev))
-            tiles = [bounds[j] if r > 0 and j < used else unbounded for j in range(len(parts))]
-            _cpu.run([partial(wp.launch, kern, dim=b - a,
-                              inputs=[arr, cam0, cams, args.width, args.height, args.k,
-                                      args.radius, args.near, args.far, p0, p1 - p0, a, tl, buf],
-                              device=dev)
-                      for (a, b), buf, tl in zip(parts, bufs, tiles)], [kp], dev)
-            used = max(used, len(parts))
-        if used > 1 and args.k > 1 and spare is None:
+        if len(parts) > 1 and args.k > 1 and spare is None:
             spare = wp.empty_like(keys)
-        _cpu.merge_keys(bufs[:used], args.k, spare, dev)
+        kern = kp.RENDER[args.cameras[0].kind, arr.dtype]
+        _cpu.run([partial(wp.launch, kern, dim=b - a,
+                          inputs=[arr, cam0, cams, args.width, args.height, args.k, args.radius,
+                                  args.near, args.far, a, buf], device=dev)
+                  for (a, b), buf in zip(parts, bufs)], [kp], dev)
+        _cpu.merge_keys(bufs[:len(parts)], args.k, spare, dev)
         if start == 0:
             _resolve(keys, 0, depth, index, dev)
             continue

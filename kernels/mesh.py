@@ -519,9 +519,11 @@ def _make_raycast(ray, Params, **options):
 #: 10^6 faces at 1920 x 1080: 1.85 ms uncapped in blocks of 256, 0.94 ms capped; bench/tuning.py).
 RAYCAST_BLOCK_DIM = 128
 RAYCAST_MAX_REGISTERS = 96
-#: Pixels of a ray caster's thread tile (columns, rows): a warp's rays are then neighbours in
-#: both directions; None: row-major order.
-RAYCAST_TILE = None
+#: Pixels of a ray caster's thread tile (columns, rows): a warp's 32 rays are neighbours in both
+#: directions and traverse the same BVH nodes (H200, the benchmark above: 0.95 ms in row-major
+#: order, 0.81 ms in 8 x 4 tiles; 2-core CPU, 10^5 faces at 640 x 480: 110 ms, 104 ms). None:
+#: row-major order.
+RAYCAST_TILE = (8, 4)
 RAYCAST_MODULE = "camkernels.kernels.raycast"
 wp.set_module_options({"fuse_fp": False, "block_dim": RAYCAST_BLOCK_DIM}, module=RAYCAST_MODULE)
 _RAYCAST_OPTIONS = {"module": RAYCAST_MODULE, "cuda_max_registers": RAYCAST_MAX_REGISTERS}

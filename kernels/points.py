@@ -5,70 +5,17 @@ Ownership is decided by the int64 keys of ``keys.py`` and ``atomic_min``. A k-bu
 smallest keys per pixel with an atomic-min cascade: each slot keeps the smaller of its value and
 the carried key and passes the larger on. The final contents do not depend on the order of the
 atomics, so every device gives the same buffers.
-
-Dense clouds go in rounds: after a round, ``tile_bounds`` records per screen tile the largest depth
-word of its pixels' last (k-th) keys; in later rounds a point whose depth word is above every
-bound of the tiles it touches cannot enter any of their pixels (keys only decrease) and is dropped
-before it reads the key buffer. The bound is a small array that stays in cache, so the random
-reads of the big key buffer are saved without changing a single key.
 """
 
 import numpy as np
 import warp as wp
 
 from .cameras import KINDS, WORLD_DIM
-from .keys import (EMPTY, HALF, ONE, ZERO, depth_key, depth_word, finite, finite32, key_depth,
-                   key_index, key_word)
+from .keys import EMPTY, HALF, ONE, ZERO, depth_key, finite, finite32, key_depth, key_index
 
 # IEEE operations exactly as written, no fused multiply-add: CPU and CUDA (and the numpy
 # reference, which evaluates the same expressions in the same order) agree bit for bit.
 wp.set_module_options({"fuse_fp": False})
-
-
-@wp.struct
-class Tiles:
-    """Screen tiles of 2^sx x 2^sy pixels, ``cols`` to a row, ``per_camera`` per image, and their
-    bounds (one per camera and tile; an empty array: no bounds yet)."""
-    bound: wp.array(dtype=wp.int32)
-    sx: int
-    sy: int
-    cols: int
-    per_camera: int
-
-
-@wp.func
-def culled(tiles: Tiles, ci: int, r0: int, r1: int, c0: int, c1: int, word: wp.int32) -> bool:
-    """No pixel of rows r0..r1, columns c0..c1 of camera ci can take a key of depth word
-    ``word``: it is above the bound of every tile they touch."""
-    if tiles.bound.shape[0] == 0:
-        return False
-    base = ci * tiles.per_camera
-    for ty in range(r0 >> tiles.sy, (r1 >> tiles.sy) + 1):
-        for tx in range(c0 >> tiles.sx, (c1 >> tiles.sx) + 1):
-            if word <= tiles.bound[base + ty * tiles.cols + tx]:
-                return False
-    return True
-
-
-@wp.kernel(enable_backward=False)
-def tile_bounds(keys: wp.array(dtype=wp.int64), width: int, height: int, k: int, tiles: Tiles,
-                t0: int):
-    """Bound of tile t0 + thread: the largest depth word among its pixels' last keys."""
-    t = wp.tid() + t0
-    ci = t / tiles.per_camera
-    j = t - ci * tiles.per_camera
-    ty = j / tiles.cols
-    tx = j - ty * tiles.cols
-    r0 = ty << tiles.sy
-    c0 = tx << tiles.sx
-    r1 = wp.min(r0 + (1 << tiles.sy), height)
-    c1 = wp.min(c0 + (1 << tiles.sx), width)
-    hi = wp.int32(-2147483648)
-    base = ci * height * width
-    for row in range(r0, r1):
-        for col in range(c0, c1):
-            hi = wp.max(hi, key_word(keys[(base + row * width + col) * k + k - 1]))
-    tiles.bound[t] = hi
 
 
 @wp.func
@@ -94,7 +41,7 @@ def insert(keys: wp.array(dtype=wp.int64), base: int, k: int, key: wp.int64):
 
 @wp.func
 def draw(u: wp.float64, v: wp.float64, d: wp.float64, ci: int, i: int, width: int, height: int,
-         k: int, radius: wp.float64, near: wp.float64, far: wp.float64, tiles: Tiles,
+         k: int, radius: wp.float64, near: wp.float64, far: wp.float64,
          keys: wp.array(dtype=wp.int64)):
     """Insert point i's key (projection u, v, depth d, camera ci) into the pixels it covers."""
     if not (finite(u) and finite(v) and finite(d)):
@@ -111,20 +58,15 @@ def draw(u: wp.float64, v: wp.float64, d: wp.float64, ci: int, i: int, width: in
     if radius == ZERO:
         if u >= ZERO and u < wp.float64(width) and v >= ZERO and v < wp.float64(height):
             # truncation is floor here, u and v being in [0, size)
-            row = int(v)
-            col = int(u)
-            if not culled(tiles, ci, row, row, col, col, depth_word(d32)):
-                insert(keys, (base + row * width + col) * k, k, key)
+            insert(keys, (base + int(v) * width + int(u)) * k, k, key)
         return
-    disk(u, v, key, depth_word(d32), ci, base, width, height, k, radius, tiles, keys)
+    disk(u, v, key, base, width, height, k, radius, keys)
 
 
 @wp.func
-def disk(u: wp.float64, v: wp.float64, key: wp.int64, word: wp.int32, ci: int, base: int,
-         width: int, height: int, k: int, radius: wp.float64, tiles: Tiles,
-         keys: wp.array(dtype=wp.int64)):
-    """Insert a key (depth word ``word``) into every pixel of camera ci whose centre lies within
-    radius of (u, v)."""
+def disk(u: wp.float64, v: wp.float64, key: wp.int64, base: int, width: int, height: int, k: int,
+         radius: wp.float64, keys: wp.array(dtype=wp.int64)):
+    """Insert a key into every pixel whose centre lies within radius of (u, v)."""
     w = wp.float64(width)
     h = wp.float64(height)
     c0 = wp.max(wp.ceil(u - radius - HALF) - ONE, ZERO)
@@ -132,8 +74,6 @@ def disk(u: wp.float64, v: wp.float64, key: wp.int64, word: wp.int32, ci: int, b
     r0 = wp.max(wp.ceil(v - radius - HALF) - ONE, ZERO)
     r1 = wp.min(wp.floor(v + radius - HALF) + ONE, h - ONE)
     if c0 > c1 or r0 > r1:
-        return
-    if culled(tiles, ci, int(r0), int(r1), int(c0), int(c1), word):
         return
     rr = radius * radius
     for row in range(int(r0), int(r1) + 1):
@@ -186,21 +126,20 @@ def _make(kind: str, dtype):
     @wp.kernel(enable_backward=False)
     def render(points: wp.array2d(dtype=dtype), cam0: Params, cams: wp.array(dtype=Params),
                width: int, height: int, k: int, radius: wp.float64, near: wp.float64,
-               far: wp.float64, p0: int, pn: int, t0: int, tiles: Tiles,
-               keys: wp.array(dtype=wp.int64)):
-        """Insert the keys of points p0 .. p0 + pn into the pixels they cover; thread t (from
-        t0) is point p0 + t % pn of camera t // pn (one camera by value, ``cams`` then empty)."""
+               far: wp.float64, t0: int, keys: wp.array(dtype=wp.int64)):
+        """Insert every drawable point's key into the pixels it covers; thread t (from t0) is
+        point t % N of camera t // N (a single camera comes by value, ``cams`` then empty)."""
         t = wp.tid() + t0
         ci = int(0)
-        i = p0 + t
+        i = t
         r = wp.vec3d()
         if cams.shape[0] == 0:
             r = image(cam0, points, i)
         else:
-            ci = t / pn
-            i = p0 + t - ci * pn
+            ci = t / points.shape[0]
+            i = t - ci * points.shape[0]
             r = image(cams[ci], points, i)
-        draw(r[0], r[1], r[2], ci, i, width, height, k, radius, near, far, tiles, keys)
+        draw(r[0], r[1], r[2], ci, i, width, height, k, radius, near, far, keys)
 
     return project, render
 

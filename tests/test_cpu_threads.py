@@ -84,25 +84,6 @@ def test_points_split_over_threads_equal_one_thread(splits, monkeypatch, model, 
     np.testing.assert_array_equal(got.index[ok], ref.index[ok])
 
 
-@pytest.mark.parametrize("k,radius", [(1, 0.0), (3, 1.2)])
-def test_point_rounds_split_over_threads(splits, monkeypatch, k, radius):
-    """Rounds with bounds per thread's key buffer (each thread's bounds come from its own keys)
-    give the one-thread buffers."""
-    monkeypatch.setitem(ck.points.FIRST_ROUND, "cpu", 0.5)
-    cams = ck.scenes.default_cameras(W, H)
-    batch = [cams["Pinhole"], cams["ProjectiveCamera"]]
-    X = ck.scenes.default_points(9000)
-    X = np.vstack([X, X[:900]])
-    assert len(ck.points.rounds(len(X), W * H * k, "cpu")) > 2
-    got = ck.render_points(X, batch, W, H, k=k, radius=radius, chunk_size=7000, device="cpu")
-    assert max(splits) == 3 and {"render", "tile_bounds"} <= splits.names
-    want = one_thread(monkeypatch, lambda: ck.render_points(X, batch, W, H, k=k, radius=radius,
-                                                            device="cpu"))
-    assert_identical(got, want)
-    monkeypatch.setitem(ck.points.FIRST_ROUND, "cpu", None)
-    assert_identical(got, ck.render_points(X, batch, W, H, k=k, radius=radius, device="cpu"))
-
-
 def test_point_chunks_and_batches_split_over_threads(splits, monkeypatch):
     cams = ck.scenes.default_cameras(W, H)
     batch = [cams["Pinhole"], cams["ProjectiveCamera"]]

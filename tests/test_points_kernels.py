@@ -2,7 +2,6 @@
 available device: index buffers equal except where the reference marks a pixel ambiguous, depths
 equal bit for bit there."""
 
-import contextlib
 import importlib.util
 
 import numpy as np
@@ -12,7 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import camkernels as ck
-from camkernels import _arrays, _render_args, reference
+from camkernels import _arrays, reference
 from camkernels.kernels import points as kp
 
 from _impls import DEVICES
@@ -38,23 +37,6 @@ def assert_matches_reference(points, camera, width, height, device, **kw):
     return got, want, amb
 
 
-@contextlib.contextmanager
-def first_round(value):
-    """Render in rounds from ``value`` points a slot on every device (None: the defaults)."""
-    saved = dict(ck.points.FIRST_ROUND)
-    if value is not None:
-        ck.points.FIRST_ROUND.update(cpu=value, cuda=value)
-    try:
-        yield
-    finally:
-        ck.points.FIRST_ROUND.clear()
-        ck.points.FIRST_ROUND.update(saved)
-
-
-#: the defaults, and rounds forced on small clouds (a first round of 5% of a slot's worth)
-ROUNDS = [None, 0.05]
-
-
 def adversarial(rng, n, scale, dim=3):
     """A cloud mixing uniform points with the hard cases: NaN/Inf, huge coordinates, exact
     duplicates (depth ties) and points on the camera's principal plane."""
@@ -69,11 +51,10 @@ def adversarial(rng, n, scale, dim=3):
     return X
 
 
-@pytest.mark.parametrize("rounds", ROUNDS)
 @pytest.mark.parametrize("device", DEVICES)
 @pytest.mark.parametrize("model", MODELS)
 @given(data=st.data())
-def test_matches_reference(model, device, rounds, data):
+def test_matches_reference(model, device, data):
     W, H = data.draw(st.integers(1, 24)), data.draw(st.integers(1, 24))
     cam = data.draw(cameras(model, W, H))
     rng = np.random.default_rng(data.draw(st.integers(0, 2**31 - 1)))
@@ -86,22 +67,19 @@ def test_matches_reference(model, device, rounds, data):
     far = data.draw(st.none() | st.floats(0, 20))
     if near is not None and far is not None and near > far:
         near, far = far, near
-    with first_round(rounds):
-        assert_matches_reference(X, cam, W, 1 if cam.world_dim == 2 else H, device,
-                                 radius=radius, k=k, near=near, far=far)
+    assert_matches_reference(X, cam, W, 1 if cam.world_dim == 2 else H, device, radius=radius,
+                             k=k, near=near, far=far)
 
 
-@pytest.mark.parametrize("rounds", ROUNDS)
 @pytest.mark.parametrize("device", DEVICES)
 @pytest.mark.parametrize("model", MODELS)
-def test_default_scene_every_model(model, device, rounds):
+def test_default_scene_every_model(model, device):
     cams = ck.scenes.default_cameras(48, 36)
     cam = cams[model]
     X = ck.scenes.default_points_2d(3000) if cam.world_dim == 2 else ck.scenes.default_points(30000)
     h = None if cam.world_dim == 2 else 36
     for kw in ({}, {"k": 4}, {"radius": 1.3, "k": 2}):
-        with first_round(rounds):
-            got, want, amb = assert_matches_reference(X, cam, 48, h, device, **kw)
+        got, want, amb = assert_matches_reference(X, cam, 48, h, device, **kw)
         assert (want.index >= 0).any() or model == "Orthographic"
         assert amb.mean() < 0.01
 
@@ -154,7 +132,6 @@ def test_no_write_outside_the_buffers(device):
     X[:8] = [[-3.5, 0, 1], [3.5, 0, 1], [0, -2.5, 1], [0, 2.5, 1],
              [1e30, 1e30, 1], [-1e30, 1e30, 1], [np.nan, 0, 1], [0, 0, 1e-300]]
     from camkernels.kernels import cameras as kc
-    no_bounds = ck.points._tiles(_render_args.render_args(cam, W, H), device, bound=False)
     for k in (1, 3, 8):
         for radius in (0.0, 1.0, 4.0, 50.0):
             n_slots = W * H * k
@@ -165,19 +142,15 @@ def test_no_write_outside_the_buffers(device):
             pts = wp.array(X, dtype=wp.float64, device=device)
             wp.launch(kp.RENDER["pinhole", wp.float64], dim=len(X),
                       inputs=[pts, kc.pinhole.params(cam), cams, W, H, k, radius, -np.inf, np.inf,
-                              0, len(X), 0, no_bounds, keys], device=device)
+                              0, keys], device=device)
             b = big.numpy()
             assert (b[:pad] == 12345).all() and (b[pad + n_slots:] == 12345).all()
             assert (b[pad:pad + n_slots] != 12345).all()
 
 
-@pytest.mark.parametrize("rounds", ROUNDS)
 @pytest.mark.parametrize("device", DEVICES)
 @pytest.mark.parametrize("model", ["Pinhole", "AffineCamera", "LinearPushbroom", "LineCamera"])
-def test_chunks_and_batches_equal_a_single_pass(model, device, rounds, monkeypatch):
-    monkeypatch.setattr(ck.points, "FIRST_ROUND", dict(ck.points.FIRST_ROUND))
-    if rounds is not None:
-        ck.points.FIRST_ROUND.update(cpu=rounds, cuda=rounds)
+def test_chunks_and_batches_equal_a_single_pass(model, device):
     cams = ck.scenes.default_cameras(32, 24)
     cam = cams[model]
     if cam.world_dim == 2:
@@ -294,20 +267,15 @@ def test_dlpack_tensors_are_shared(device):
             np.testing.assert_array_equal(ck.render_points(t, cam, 16, 12, k=2).index, want)
 
 
-@pytest.mark.parametrize("rounds", ROUNDS)
 @pytest.mark.parametrize("device", DEVICES)
-def test_repeated_runs_are_identical(device, rounds):
+def test_repeated_runs_are_identical(device):
     cam = ck.scenes.default_cameras(64, 48)["Pinhole"]
     X = ck.scenes.default_points(100_000)
-    X = np.vstack([X, X])  # every depth tied twice, the twins in later rounds
-    for kw in ({"k": 3, "radius": 1.5}, {}):
-        with first_round(rounds):
-            runs = [ck.render_points(X, cam, 64, 48, device=device, **kw) for _ in range(3)]
-        if not kw:
-            assert runs[0].index.max() < 100_000  # ties go to the first copy
-        for r in runs[1:]:
-            np.testing.assert_array_equal(r.index, runs[0].index)
-            np.testing.assert_array_equal(r.depth.view(np.uint32), runs[0].depth.view(np.uint32))
+    X = np.vstack([X, X])  # every depth tied twice
+    runs = [ck.render_points(X, cam, 64, 48, device=device, k=3, radius=1.5) for _ in range(3)]
+    for r in runs[1:]:
+        np.testing.assert_array_equal(r.index, runs[0].index)
+        np.testing.assert_array_equal(r.depth.view(np.uint32), runs[0].depth.view(np.uint32))
 
 
 def test_devices_agree_bit_for_bit():
@@ -323,77 +291,6 @@ def test_devices_agree_bit_for_bit():
                 b = ck.render_points(X, cam, 96, h, device=dev, **kw)
                 np.testing.assert_array_equal(b.index, first.index, err_msg=f"{name} {dev}")
                 np.testing.assert_array_equal(b.depth.view(np.uint32), first.depth.view(np.uint32))
-
-
-def test_round_schedule():
-    with first_round(2):
-        assert ck.points.rounds(0, 100, "cpu") == [(0, 0)]
-        assert ck.points.rounds(399, 100, "cpu") == [(0, 399)]  # under two first rounds
-        r = ck.points.rounds(1500, 100, "cuda:0")
-        assert r == [(0, 200), (200, 600), (600, 1400), (1400, 1500)]
-    with first_round(None):
-        assert ck.points.rounds(10**9, 100, "cpu") == [(0, 10**9)]  # the CPU default: one round
-
-
-@pytest.mark.parametrize("device", DEVICES)
-def test_tile_bounds_are_the_largest_last_key_of_each_tile(device):
-    W, H, k, m = 21, 10, 3, 2
-    args = _render_args.render_args([ck.Orthographic()] * m, W, H, k=k)
-    rng = np.random.default_rng(6)
-    words = rng.integers(-2**31, 2**31 - 1, (m, H, W, k), dtype=np.int64)
-    keys = np.sort(words * 2**32 + rng.integers(0, 2**32, words.shape), axis=-1)
-    keys[0, 3, 4] = np.iinfo(np.int64).max  # an empty pixel: no bound on its tile
-    tiles = ck.points._tiles(args, device, bound=True)
-    wp.launch(kp.tile_bounds, dim=tiles.bound.shape[0], device=device,
-              inputs=[wp.array(keys.ravel(), dtype=wp.int64, device=device), W, H, k, tiles, 0])
-    sx, sy = ck.points.TILE_SHIFT
-    rows, cols = -(-H >> sy), -(-W >> sx)
-    assert tiles.cols == cols and tiles.per_camera == rows * cols
-    want = np.full((m, rows, cols), -2**31, np.int64)
-    for c in range(m):
-        for r in range(H):
-            for q in range(W):
-                t = (c, r >> sy, q >> sx)
-                want[t] = max(want[t], keys[c, r, q, k - 1] >> 32)
-    np.testing.assert_array_equal(tiles.bound.numpy(), want.ravel())
-    assert want[0, 0, 0] == 2**31 - 1
-
-
-@pytest.mark.parametrize("device", DEVICES)
-@pytest.mark.parametrize("radius", [0.0, 2.0])
-def test_render_drops_points_beyond_the_tile_bounds(device, radius):
-    """With bounds from an earlier round, a point farther than the bounds of every tile it
-    touches is dropped before it reaches the keys, and no other point is: the bound test is live
-    (a bound below the keys would lose points, which is why bounds come from the keys only)."""
-    W, H = 16, 8  # two 8 x 8 tiles
-    cam = ck.Orthographic(principal_point=(0.0, 0.0))
-    args = _render_args.render_args(cam, W, H)
-    rng = np.random.default_rng(8)
-    n = 3000
-    X = np.column_stack([rng.uniform(0, W, n), rng.uniform(0, H, n), rng.uniform(2.5, 4, n)])
-    X[:500, 0] = rng.uniform(0, 1, 500)  # near points, in column 0 only
-    X[:500, 2] = rng.uniform(0, 2, 500)
-    tiles = ck.points._tiles(args, device, bound=True)
-    # tile 0 bounded at depth 2, tile 1 unbounded
-    tiles.bound = wp.array([np.float32(2.0).view(np.int32), 2**31 - 1], dtype=wp.int32,
-                           device=device)
-    keys = kp.empty_keys(W * H, device)
-    cams = wp.empty(0, dtype=ck.kernels.cameras.KINDS["affine"].Params, device=device)
-    wp.launch(kp.RENDER["affine", wp.float64], dim=n, device=device,
-              inputs=[wp.array(X, dtype=wp.float64, device=device), ck.points.kernel_params(cam),
-                      cams, W, H, 1, radius, -np.inf, np.inf, 0, n, 0, tiles, keys])
-    got = keys.numpy().reshape(H, W)
-    # the survivors: near points, and far ones whose pixel (radius 0) or splat box (the
-    # kernel's: up to one pixel beyond the disk) reaches tile 1
-    last_col = np.floor(X[:, 0]) if radius == 0 else np.minimum(
-        np.floor(X[:, 0] + radius - 0.5) + 1, W - 1)
-    kept = np.flatnonzero((X[:, 2] <= 2) | (last_col >= 8))
-    want = reference.render_points(X[kept], cam, W, H, radius=radius)
-    empty = want.index < 0
-    full = reference.render_points(X, cam, W, H, radius=radius).index
-    assert (empty & (full >= 0)).any() and not empty[:, 8:].any()  # far points were dropped
-    np.testing.assert_array_equal(got == np.iinfo(np.int64).max, empty)
-    np.testing.assert_array_equal((got & 0xFFFFFFFF)[~empty], kept[want.index[~empty]])
 
 
 @pytest.mark.parametrize("bad, exc, match", [
