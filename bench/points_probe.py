@@ -15,7 +15,7 @@ Kernels (all 1D over the points, pinhole, keys in one int64 buffer, no resolve u
   rounds     key32 in rounds (4, 8, 16, ... points a pixel): between rounds ``tile_max`` takes
              per 16 x 8 tile the largest depth word, each block of ``key32_shared`` loads these
              64 KB of bounds into shared memory and drops a point above its tile's bound before
-             it reads the key buffer (the library's rounds keep the bounds in global memory)
+             it reads the key buffer (the library's rounds, since removed, kept them in global memory)
 Results are printed (median of --repeats); --json writes them. Not a test.
 """
 

@@ -29,6 +29,7 @@ RAYCAST_VARIANTS = [(None, 256), (None, 128), (None, 64), (128, 256), (96, 256),
 #: Thread tiles of the ray caster tried with the library's register cap and block (None: rows).
 RAYCAST_TILES = [(8, 4), (4, 8), (16, 8), (32, 4)]
 
+
 def raycast_variants() -> dict:
     """One ray-caster kernel (pinhole family) per variant, each in a module of its own."""
     from camkernels.kernels import mesh as km

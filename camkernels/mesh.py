@@ -343,16 +343,29 @@ def _raycast(mesh: DeviceMesh, cams, args, cull, empty_mesh, depth, face, bary) 
     lo, hi = cams[0].depth_domain
     box = _ray_box(mesh)
     span_arr = wp.array(spans, dtype=wp.float64, device=dev)
-    tw, th = km.RAYCAST_TILE or (W, 1)
-    cols = -(-W // tw)
-    per_camera = cols * -(-H // th) * tw * th
-    tiles = wp.vec4i(tw, th, cols, per_camera)
+    tiles, total = _ray_tiles(m, W, H)
+    block = {"block_dim": km.RAYCAST_BLOCK_DIM} if dev.startswith("cuda") else {}
     _cpu.run([partial(wp.launch, km.RAYCAST[which], dim=b - a,
                       inputs=[mesh.V, mesh.F, items, wp.uint64(bvh_id), params, span_arr, box[0],
                               box[1], W, H, args.near, args.far, lo, hi, int(cull), tiles, a,
-                              depth, face, bary], device=dev, block_dim=km.RAYCAST_BLOCK_DIM)
-              for a, b in _cpu.ranges(m * per_camera, dev, min_work=_cpu.MIN_WORK // 8)],
-             [km, km.RAYCAST[which].module], dev)
+                              depth, face, bary], device=dev, **block)
+              for a, b in _cpu.ranges(total, dev, min_work=_cpu.MIN_WORK // 8)],
+             [km.RAYCAST[which].module], dev)
+
+
+def _ray_tiles(m: int, W: int, H: int):
+    """The ray casters' thread tiles (``RAYCAST_TILE`` cut to the image, so a line camera's warp
+    casts 32 pixels of its one row) and the launch size. Row-major when the padding of the last
+    tiles would take the launch past 2^31 - 1 threads (row-major has none)."""
+    wp = _arrays.warp()
+    km = _kernels()
+    tw, th = km.RAYCAST_TILE or (W, 1)
+    tw, th = min(tw, W), min(th, H)
+    cols = -(-W // tw)
+    per_camera = cols * -(-H // th) * tw * th
+    if m * per_camera > 2**31 - 1:
+        tw, th, cols, per_camera = W, 1, 1, W * H
+    return wp.vec4i(tw, th, cols, per_camera), m * per_camera
 
 
 def _ray_box(mesh: DeviceMesh):

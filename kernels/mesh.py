@@ -450,6 +450,8 @@ def hit_key(s: wp.float64, f: int) -> wp.int64:
 
 
 def _make_raycast(ray, Params, **options):
+    # Thread t = t0 + tid is camera t / n; j = t % n is pixel j % (tw th) of tile j / (tw th),
+    # with tiles = (tw, th, tiles a row, n threads a camera) (the docstring's "t" is this j).
     @wp.kernel(enable_backward=False, **options)
     def raycast(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
                 items: wp.array(dtype=wp.int32), bvh: wp.uint64, cams: wp.array(dtype=Params),
@@ -519,10 +521,10 @@ def _make_raycast(ray, Params, **options):
 #: 10^6 faces at 1920 x 1080: 1.85 ms uncapped in blocks of 256, 0.94 ms capped; bench/tuning.py).
 RAYCAST_BLOCK_DIM = 128
 RAYCAST_MAX_REGISTERS = 96
-#: Pixels of a ray caster's thread tile (columns, rows): a warp's 32 rays are neighbours in both
-#: directions and traverse the same BVH nodes (H200, the benchmark above: 0.95 ms in row-major
-#: order, 0.81 ms in 8 x 4 tiles; 2-core CPU, 10^5 faces at 640 x 480: 110 ms, 104 ms). None:
-#: row-major order.
+#: Pixels of a ray caster's thread tile (columns, rows), cut to the image: a warp's 32 rays are
+#: neighbours in both directions and traverse the same BVH nodes (H200, the benchmark above:
+#: 0.95 ms in row-major order, 0.81 ms in 8 x 4 tiles; 2-core CPU, 10^5 faces at 640 x 480, both
+#: in one process: 110-111 ms, 104-105 ms). None: row-major order.
 RAYCAST_TILE = (8, 4)
 RAYCAST_MODULE = "camkernels.kernels.raycast"
 wp.set_module_options({"fuse_fp": False, "block_dim": RAYCAST_BLOCK_DIM}, module=RAYCAST_MODULE)

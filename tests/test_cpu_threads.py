@@ -106,17 +106,25 @@ def test_project_points_split_over_threads(splits, monkeypatch):
 @pytest.mark.parametrize("model,method", [("Pinhole", "raster"), ("Pinhole", "raycast"),
                                           ("ProjectiveCamera(at infinity)", "raster"),
                                           ("LinearPushbroom", "raycast"),
-                                          ("ParaPerspective", "raycast")])
+                                          ("ParaPerspective", "raycast"),
+                                          ("LineCamera", "raycast"), ("batch", "raycast")])
 def test_mesh_split_over_threads_equal_one_thread(splits, monkeypatch, model, method):
-    cam = ck.scenes.default_cameras(W, H)[model]
+    cams = ck.scenes.default_cameras(W, H)
     V, F = ck.scenes.default_mesh()
-    got = ck.render_mesh(V, F, cam, W, H, method=method, device="cpu")
+    h = H
+    if model == "batch":  # two cameras, the threads' ranges across the camera boundary
+        cam = [cams["Pinhole"], ck.scenes.default_cameras(W + 5, H + 3)["Pinhole"]]
+    else:
+        cam = cams[model]
+    if model == "LineCamera":
+        (V, F), h = ck.scenes.default_polygon_2d(), None
+    got = ck.render_mesh(V, F, cam, W, h, method=method, device="cpu")
     assert max(splits) == 3
     assert ("share" if method == "raster" else ("curvecast" if model == "ParaPerspective" else "raycast")) in splits.names
-    want = one_thread(monkeypatch, lambda: ck.render_mesh(V, F, cam, W, H, method=method,
+    want = one_thread(monkeypatch, lambda: ck.render_mesh(V, F, cam, W, h, method=method,
                                                           device="cpu"))
     assert_identical(got, want)
-    assert (got.face >= 0).sum() > 20
+    assert (got.face >= 0).sum() > (10 if model == "LineCamera" else 20)
 
 
 def test_thread_count_from_the_environment(monkeypatch):

@@ -356,15 +356,29 @@ def test_ray_caster_thread_tiles_give_the_same_buffers(device, tile, monkeypatch
     camera) give the row-major caster's buffers: every pixel once, none outside."""
     V, F = ck.scenes.default_mesh()
     P2, S2 = ck.scenes.default_polygon_2d()
-    cams = ck.scenes.default_cameras(37, 23)
+    cams, others = ck.scenes.default_cameras(37, 23), ck.scenes.default_cameras(41, 29)
     for name in ("Pinhole", "LinearPushbroom", "ProjectiveCamera(at infinity)", "LineCamera"):
-        cam = cams[name]
-        two = cam.world_dim == 2
+        batch = [cams[name], others[name]]  # two different cameras: each pixel's own ray
+        two = batch[0].world_dim == 2
         Vx, Fx, h = (P2, S2, None) if two else (V, F, 23)
         monkeypatch.setattr(km, "RAYCAST_TILE", None)
-        want = ck.render_mesh(Vx, Fx, [cam, cam], 37, h, method="raycast", device=device)
+        want = ck.render_mesh(Vx, Fx, batch, 37, h, method="raycast", device=device)
         monkeypatch.setattr(km, "RAYCAST_TILE", tile)
-        got = ck.render_mesh(Vx, Fx, [cam, cam], 37, h, method="raycast", device=device)
-        assert (want.face >= 0).any()
+        got = ck.render_mesh(Vx, Fx, batch, 37, h, method="raycast", device=device)
+        assert (want.face >= 0).any() and not np.array_equal(want.face[0], want.face[1])
         for a in ("face", "depth", "bary"):
             np.testing.assert_array_equal(getattr(got, a), getattr(want, a), err_msg=f"{name} {a}")
+        for c in range(2):  # and each equals its camera alone
+            one = ck.render_mesh(Vx, Fx, batch[c], 37, h, method="raycast", device=device)
+            np.testing.assert_array_equal(got.face[c], one.face)
+
+
+def test_ray_caster_tiles_are_cut_to_the_image_and_fall_back_before_overflow(monkeypatch):
+    monkeypatch.setattr(km, "RAYCAST_TILE", (8, 4))
+    tiles, total = ck.mesh._ray_tiles(1, 1000, 1)  # a line camera: 8 x 1 tiles, no padding
+    assert tuple(tiles) == (8, 1, 125, 1000) and total == 1000
+    tiles, total = ck.mesh._ray_tiles(3, 37, 23)
+    assert tuple(tiles) == (8, 4, 5, 5 * 6 * 32) and total == 3 * 960
+    W = 2**29 - 7  # W x 4 pixels fit, padded to whole tiles they would not: row-major
+    tiles, total = ck.mesh._ray_tiles(1, W, 4)
+    assert 4 * W < 2**31 and tuple(tiles) == (W, 1, 1, 4 * W) and total == 4 * W
