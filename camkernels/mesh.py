@@ -333,16 +333,14 @@ def _raycast(mesh: DeviceMesh, cams, args, cull, empty_mesh, depth, face, bary) 
     dev = mesh.device
     m, H, W = len(cams), args.height, args.width
     if empty_mesh:
-        spans = np.array([[1.0, 0.0]] * m)
         bvh_id, items = 0, wp.zeros(1, dtype=wp.int32, device=dev)
     else:
-        spans = np.array([_depth_span(c, mesh.bounds, args.near, args.far) for c in cams])
         bvh, items = mesh.bvh()
         bvh_id = bvh.id
     which, params = _ray_params(cams, dev)
     lo, hi = cams[0].depth_domain
     box = _ray_box(mesh)
-    span_arr = wp.array(spans, dtype=wp.float64, device=dev)
+    span_arr = _ray_spans(mesh, cams, args, empty_mesh)
     tiles, total = _ray_tiles(m, W, H)
     block = {"block_dim": km.RAYCAST_BLOCK_DIM} if dev.startswith("cuda") else {}
     _cpu.run([partial(wp.launch, km.RAYCAST[which], dim=b - a,
@@ -351,6 +349,28 @@ def _raycast(mesh: DeviceMesh, cams, args, cull, empty_mesh, depth, face, bary) 
                               depth, face, bary], device=dev, **block)
               for a, b in _cpu.ranges(total, dev, min_work=_cpu.MIN_WORK // 8)],
              [km.RAYCAST[which].module], dev)
+
+
+def _ray_spans(mesh: DeviceMesh, cams, args, empty_mesh: bool):
+    """(M, 2) float64 Warp array: each camera's depth span of the mesh (``_depth_span``); a
+    single camera keeps its last one, reused while mesh box, near and far stay the same."""
+    wp = _arrays.warp()
+    key = None if empty_mesh else (mesh.bounds[0].tobytes(), mesh.bounds[1].tobytes(), args.near,
+                                   args.far)
+
+    def make():
+        spans = ([[1.0, 0.0]] * len(cams) if empty_mesh else
+                 [_depth_span(c, mesh.bounds, args.near, args.far) for c in cams])
+        return wp.array(np.array(spans), dtype=wp.float64, device=mesh.device)
+
+    if len(cams) > 1:
+        return make()
+    slot = cams[0]._memo(("ray_span", mesh.device), lambda: [None])
+    entry = slot[0]  # (key, array), replaced whole: safe when threads share the camera
+    if entry is None or entry[0] != key:
+        entry = (key, make())
+        slot[0] = entry
+    return entry[1]
 
 
 def _ray_tiles(m: int, W: int, H: int):

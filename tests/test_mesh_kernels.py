@@ -382,3 +382,18 @@ def test_ray_caster_tiles_are_cut_to_the_image_and_fall_back_before_overflow(mon
     W = 2**29 - 7  # W x 4 pixels fit, padded to whole tiles they would not: row-major
     tiles, total = ck.mesh._ray_tiles(1, W, 4)
     assert 4 * W < 2**31 and tuple(tiles) == (W, 1, 1, 4 * W) and total == 4 * W
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_ray_caster_span_kept_on_the_camera_follows_mesh_and_clip_range(device):
+    """A single camera keeps its last depth span of the mesh; another mesh box or another
+    near/far gives a new one (a stale span would clip the rays wrongly)."""
+    cam = ck.scenes.default_cameras(32, 24)["LinearPushbroom"]
+    V, F = ck.scenes.default_mesh()
+    far_copy = V + np.array([0.0, 0.0, 1.5])  # the same mesh, farther away: other depths
+    for Vx, kw in ((V, {}), (far_copy, {}), (V, {"near": 3.3}), (V, {"far": 3.3}), (V, {})):
+        got = ck.render_mesh(Vx, F, cam, 32, 24, method="raycast", device=device, **kw)
+        want = reference.render_mesh(Vx, F, cam, 32, 24, **kw)
+        ok = ~reference.ambiguous_mesh(Vx, F, cam, 32, 24, **kw)
+        assert (want.face[ok] >= 0).sum() > 20
+        np.testing.assert_array_equal(got.face[ok], want.face[ok])
