@@ -125,15 +125,10 @@ def gpu_ms(fn, repeats: int, sync) -> tuple[float, float, dict]:
     """Median wall ms, median summed kernel ms of one call, and the median ms per kernel name."""
     import warp as wp
 
-    fn()
-    sync()
-    walls, totals, per = [], [], {}
-    for _ in range(repeats):
-        sync()
-        t = time.perf_counter()
-        fn()
-        sync()
-        walls.append(time.perf_counter() - t)
+    from points import timed
+
+    walls = timed(fn, repeats, 1, sync)
+    totals, per = [], {}
     for _ in range(repeats):
         with wp.ScopedTimer("k", cuda_filter=wp.TIMING_KERNEL, synchronize=True, print=False) as st:
             fn()

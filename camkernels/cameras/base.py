@@ -55,8 +55,9 @@ class Camera(abc.ABC):
     def _freeze(self) -> None:
         object.__setattr__(self, "_frozen", True)
 
-    def _memo(self, key: str, make: Any) -> Any:
-        """A value derived from this immutable camera, made once (the kernels' parameters)."""
+    def _memo(self, key: Any, make: Any) -> Any:
+        """A value derived from this immutable camera, made once under a hashable ``key`` (the
+        kernels' parameters, per-device parameter arrays, the ray caster's last depth span)."""
         cache = self.__dict__.get("_memo_cache")
         if cache is None:
             cache = {}
