@@ -2,7 +2,8 @@
 the lent machine finds them in its kernel cache instead of compiling (device time is scarce); the
 CPU modules too.
 Run from the repository root after the last kernel change: python bench/device_prep.py
-(add --tuning for the ray caster variants of bench/tuning.py and bench/points_probe.py)"""
+(add --tuning for the ray caster variants of bench/tuning.py and bench/points_probe.py, and
+--sweep for bench/tuning.py --sweep)"""
 
 import os
 import sys
@@ -33,7 +34,8 @@ if "--tuning" in sys.argv:  # the ray caster variants of bench/tuning.py, one mo
 
     import points_probe  # noqa: E402
 
-    for mod in [k.module for k in tuning.raycast_variants().values()] + [points_probe]:
+    kernels = [k for v in tuning.raycast_variants("--sweep" in sys.argv).values() for k in (v if isinstance(v, tuple) else (v,))]
+    for mod in [k.module for k in kernels] + [points_probe]:
         for path in wp.compile_aot_module(mod, arch=90, use_ptx=False):
             print(path)
 sys.exit(0)

@@ -68,6 +68,7 @@ class DeviceMesh:
         self.extent = float(max(np.abs(used).max(initial=0.0),
                                 np.ptp(used, axis=0).max(initial=0.0) if len(used) else 0.0))
         self._bvh = None
+        self._rows = None
         self.bvh_build_ms: float | None = None
 
     def boxes(self, V: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -107,6 +108,18 @@ class DeviceMesh:
             self._bvh = (bvh, items)
             self.bvh_build_ms = ms
         return self._bvh
+
+    def rows(self):
+        """(items, 9) float64 Warp array: BVH item r's triangle (X0, X1, X2) in one row, so the
+        ray casters read a candidate in one load (2D segments: (items, 4), (X0, X1); one row of
+        zeros for a mesh without valid faces)."""
+        if self._rows is None:
+            wp = _arrays.warp()
+            width = self.faces.shape[1] * self.world_dim
+            P = self.vertices[self.faces[self.valid_faces]].reshape(len(self.valid_faces), width)
+            self._rows = wp.array(P if len(P) else np.zeros((1, width)), dtype=wp.float64,
+                                  device=self.device)
+        return self._rows
 
 
 def prepare_mesh(vertices: Any, faces: Any = None, *, device: str | None = None,
@@ -337,6 +350,7 @@ def _raycast(mesh: DeviceMesh, cams, args, cull, empty_mesh, depth, face, bary) 
     else:
         bvh, items = mesh.bvh()
         bvh_id = bvh.id
+    rows = mesh.rows()
     which, params = _ray_params(cams, dev)
     lo, hi = cams[0].depth_domain
     box = _ray_box(mesh)
@@ -344,7 +358,7 @@ def _raycast(mesh: DeviceMesh, cams, args, cull, empty_mesh, depth, face, bary) 
     tiles, total = _ray_tiles(m, W, H)
     block = {"block_dim": km.RAYCAST_BLOCK_DIM} if dev.startswith("cuda") else {}
     _cpu.run([partial(wp.launch, km.RAYCAST[which], dim=b - a,
-                      inputs=[mesh.V, mesh.F, items, wp.uint64(bvh_id), params, span_arr, box[0],
+                      inputs=[rows, items, wp.uint64(bvh_id), params, span_arr, box[0],
                               box[1], W, H, args.near, args.far, lo, hi, int(cull), tiles, a,
                               depth, face, bary], device=dev, **block)
               for a, b in _cpu.ranges(total, dev, min_work=_cpu.MIN_WORK // 8)],

@@ -10,8 +10,9 @@ exactly opposite edge functions, so a closed mesh covers each pixel centre exact
 Work is split in 8x8-pixel tiles of each face's bounding box, one thread per tile.
 
 Ray casters: a float32 BVH over slightly enlarged face boxes finds the candidates; each is tested
-with the reference's float64 formulas, written out in the same order, and the smallest
-(depth32, face) wins; the traversal limit shrinks as hits are found.
+with the reference's float64 formulas, written out in the same order, on its float64 vertices
+packed in one row per BVH item, and the smallest (depth32, face) wins; the traversal limit
+shrinks as hits are found.
 """
 
 import warp as wp
@@ -449,48 +450,74 @@ def hit_key(s: wp.float64, f: int) -> wp.int64:
     return depth_key(d32, f)
 
 
+@wp.func
+def row_hit(O: wp.vec3d, D: wp.vec3d, rows: wp.array2d(dtype=wp.float64), r: int, cull: int) -> wp.vec4d:
+    """Ray / primitive test of packed row r: a triangle (X0, X1, X2), or a 2D segment (X0, X1)."""
+    if rows.shape[1] == 4:
+        return hit_segment(O, D, wp.vec3d(rows[r, 0], rows[r, 1], ZERO),
+                           wp.vec3d(rows[r, 2], rows[r, 3], ZERO), cull)
+    return hit_triangle(O, D, wp.vec3d(rows[r, 0], rows[r, 1], rows[r, 2]),
+                        wp.vec3d(rows[r, 3], rows[r, 4], rows[r, 5]),
+                        wp.vec3d(rows[r, 6], rows[r, 7], rows[r, 8]), cull)
+
+
+@wp.func
+def tile_pixel(t: int, tiles: wp.vec4i, width: int, height: int) -> wp.vec3i:
+    """(camera, row, col) of thread t: pixel t % (tw th) of tile t / (tw th) of its camera
+    (``tiles`` = tw, th, tiles a row, threads a camera); row and col -1 beyond the image."""
+    ci = t / tiles[3]
+    j = t - ci * tiles[3]
+    tn = tiles[0] * tiles[1]
+    tile = j / tn
+    o = j - tile * tn
+    ty = tile / tiles[2]
+    row = ty * tiles[1] + o / tiles[0]
+    col = (tile - ty * tiles[2]) * tiles[0] + o - (o / tiles[0]) * tiles[0]
+    if row >= height or col >= width:
+        return wp.vec3i(ci, -1, -1)
+    return wp.vec3i(ci, row, col)
+
+
+@wp.func
+def clip_to_box(O: wp.vec3d, D: wp.vec3d, s0: wp.float64, s1: wp.float64, box_lo: wp.vec3d,
+                box_hi: wp.vec3d) -> wp.vec2d:
+    """The depth span (s0, s1) of ray O + s D cut to its passage through the box (empty: s0 > s1)."""
+    for k in range(3):
+        if D[k] != ZERO:
+            ta = (box_lo[k] - O[k]) / D[k]
+            tb = (box_hi[k] - O[k]) / D[k]
+            s0 = wp.max(s0, wp.min(ta, tb))
+            s1 = wp.min(s1, wp.max(ta, tb))
+        elif O[k] < box_lo[k] or O[k] > box_hi[k]:
+            s1 = s0 - ONE
+    return wp.vec2d(s0, s1)
+
+
 def _make_raycast(ray, Params, **options):
-    # Thread t = t0 + tid is camera t / n; j = t % n is pixel j % (tw th) of tile j / (tw th),
-    # with tiles = (tw, th, tiles a row, n threads a camera) (the docstring's "t" is this j).
+    # rows[r] is BVH item r's primitive, face items[r]; the winner's barycentrics are
+    # recomputed after the traversal (same test, same numbers) so the loop carries one key.
     @wp.kernel(enable_backward=False, **options)
-    def raycast(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
-                items: wp.array(dtype=wp.int32), bvh: wp.uint64, cams: wp.array(dtype=Params),
-                span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d, box_hi: wp.vec3d,
-                width: int, height: int, near: wp.float64,
+    def raycast(rows: wp.array2d(dtype=wp.float64), items: wp.array(dtype=wp.int32), bvh: wp.uint64,
+                cams: wp.array(dtype=Params), span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d,
+                box_hi: wp.vec3d, width: int, height: int, near: wp.float64,
                 far: wp.float64, lo: wp.float64, hi: wp.float64, cull: int, tiles: wp.vec4i,
                 t0: int, depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
                 bary: wp.array2d(dtype=wp.float32)):
-        """One ray per pixel centre; the nearest exact float64 hit's key. Thread t0 + tid is
-        pixel t % (tw th) of tile t / (tw th) (``tiles`` = tw, th, tiles a row, threads a camera;
-        tiles of width x 1 are the row-major order); threads beyond the image do nothing."""
-        t = wp.tid() + t0
-        ci = t / tiles[3]
-        j = t - ci * tiles[3]
-        tn = tiles[0] * tiles[1]
-        tile = j / tn
-        o = j - tile * tn
-        ty = tile / tiles[2]
-        row = ty * tiles[1] + o / tiles[0]
-        col = (tile - ty * tiles[2]) * tiles[0] + o - (o / tiles[0]) * tiles[0]
-        if row >= height or col >= width:
+        """One ray per pixel centre (thread t0 + tid: ``tile_pixel``); the nearest exact float64 hit."""
+        p = tile_pixel(wp.tid() + t0, tiles, width, height)
+        if p[1] < 0:
             return
-        i = (ci * height + row) * width + col
-        rd = ray(cams[ci], wp.float64(col) + wp.float64(0.5), wp.float64(row) + wp.float64(0.5))
+        ci = p[0]
+        i = (ci * height + p[1]) * width + p[2]
+        rd = ray(cams[ci], wp.float64(p[2]) + wp.float64(0.5), wp.float64(p[1]) + wp.float64(0.5))
         O = wp.vec3d(rd[0, 0], rd[0, 1], rd[0, 2])
         D = wp.vec3d(rd[1, 0], rd[1, 1], rd[1, 2])
         best = EMPTY
+        won = int(-1)
         bb = wp.vec3d(ZERO, ZERO, ZERO)
-        s0 = span[ci, 0]  # depths where the mesh can be, within the clip range
-        s1 = span[ci, 1]
-        # clip to the mesh's box (the ray's parameter is the depth)
-        for k in range(3):
-            if D[k] != ZERO:
-                ta = (box_lo[k] - O[k]) / D[k]
-                tb = (box_hi[k] - O[k]) / D[k]
-                s0 = wp.max(s0, wp.min(ta, tb))
-                s1 = wp.min(s1, wp.max(ta, tb))
-            elif O[k] < box_lo[k] or O[k] > box_hi[k]:
-                s1 = s0 - ONE
+        seg = clip_to_box(O, D, span[ci, 0], span[ci, 1], box_lo, box_hi)
+        s0 = seg[0]
+        s1 = seg[1]
         if finite(O[0] + O[1] + O[2] + D[0] + D[1] + D[2]) and s0 <= s1:
             start = O + s0 * D
             margin = wp.float64(1e-5) * (ONE + wp.abs(s0) + wp.abs(s1))
@@ -499,17 +526,16 @@ def _make_raycast(ray, Params, **options):
                                      wp.vec3f(wp.float32(D[0]), wp.float32(D[1]), wp.float32(D[2])))
             item = int(0)
             while wp.bvh_query_next(query, item, maxd):
-                f = items[item]
-                if V.shape[1] == 2:
-                    h = hit_segment(O, D, vertex(V, F[f, 0]), vertex(V, F[f, 1]), cull)
-                else:
-                    h = hit_triangle(O, D, vertex(V, F[f, 0]), vertex(V, F[f, 1]), vertex(V, F[f, 2]), cull)
+                h = row_hit(O, D, rows, item, cull)
                 if accept(h[0], lo, hi, near, far):
-                    key = hit_key(h[0], f)
+                    key = hit_key(h[0], items[item])
                     if key < best:
                         best = key
-                        bb = wp.vec3d(h[1], h[2], h[3])
+                        won = item
                         maxd = wp.float32((h[0] - s0) + margin)
+            if won >= 0:
+                h = row_hit(O, D, rows, won, cull)
+                bb = wp.vec3d(h[1], h[2], h[3])
         write_hit(i, best, bb, depth, face, bary)
 
     return raycast
@@ -517,10 +543,12 @@ def _make_raycast(ray, Params, **options):
 
 #: The ray casters have a module of their own, compiled for blocks of RAYCAST_BLOCK_DIM threads
 #: with at most RAYCAST_MAX_REGISTERS registers a thread: Warp's BVH traversal and the float64
-#: ray state otherwise take 144 registers, and the caster runs at 10% occupancy (on an H100,
-#: 10^6 faces at 1920 x 1080: 1.85 ms uncapped in blocks of 256, 0.94 ms capped; bench/tuning.py).
+#: ray state otherwise take 112 registers (144 before the packed rows), and the caster runs at
+#: low occupancy (on an H100, 10^6 faces at 1920 x 1080, row-major: 1.85 ms uncapped in blocks
+#: of 256, 0.94 ms at 96 registers in blocks of 128; packed rows in 8 x 4 tiles: 0.74 ms at 96,
+#: 0.71 ms at 80; bench/tuning.py).
 RAYCAST_BLOCK_DIM = 128
-RAYCAST_MAX_REGISTERS = 96
+RAYCAST_MAX_REGISTERS = 80
 #: Pixels of a ray caster's thread tile (columns, rows), cut to the image: a warp's 32 rays are
 #: neighbours in both directions and traverse the same BVH nodes (H200, the benchmark above:
 #: 0.95 ms in row-major order, 0.81 ms in 8 x 4 tiles; 2-core CPU, 10^5 faces at 640 x 480, both
