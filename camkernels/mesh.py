@@ -69,6 +69,7 @@ class DeviceMesh:
                                 np.ptp(used, axis=0).max(initial=0.0) if len(used) else 0.0))
         self._bvh = None
         self._rows = None
+        self._frame = None  # (key, frame data) of the last camera-frame BVH (para-perspective)
         self.bvh_build_ms: float | None = None
 
     def boxes(self, V: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -108,6 +109,21 @@ class DeviceMesh:
             self._bvh = (bvh, items)
             self.bvh_build_ms = ms
         return self._bvh
+
+    def frame_bvh(self, A: np.ndarray):
+        """(vertices A (X, 1) as a float64 Warp array, their largest |coordinate|, BVH, items) for
+        the linear map A (a camera's ``linear_stage``); the last one is kept, so renders through
+        one camera build it once."""
+        wp = _arrays.warp()
+        key = A.tobytes()
+        entry = self._frame  # replaced whole: safe when threads share the mesh
+        if entry is None or entry[0] != key:
+            Vc = apply_linear(A, self.vertices)
+            bvh, items, _ = self.build(Vc) if len(self.valid_faces) else (None, None, None)
+            data = (wp.array(Vc, dtype=wp.float64, device=self.device),
+                    float(np.abs(Vc).max(initial=0.0)), bvh, items)
+            entry = self._frame = (key, data)
+        return entry[1]
 
     def rows(self):
         """(items, 9) float64 Warp array: BVH item r's triangle (X0, X1, X2) in one row, so the
@@ -416,27 +432,26 @@ def _ray_box(mesh: DeviceMesh):
 
 
 def _curvecast(mesh: DeviceMesh, cam: ParaPerspective, args, cull, empty_mesh, depth, face, bary) -> None:
-    """Para-perspective: a camera-frame BVH (built for this camera) and the curve caster."""
+    """Para-perspective: a camera-frame BVH (``DeviceMesh.frame_bvh``) and the curve caster."""
     wp = _arrays.warp()
     km = _kernels()
     from .kernels.cameras import paraperspective as kpara
 
     dev = mesh.device
     H, W = args.height, args.width
-    Vc = apply_linear(cam.linear_stage(), mesh.vertices)
+    Vd, extent, bvh, items = mesh.frame_bvh(cam.linear_stage())
     if empty_mesh:
         span = np.array([[1.0, 0.0]])
         bvh_id, items = 0, wp.zeros(1, dtype=wp.int32, device=dev)
     else:
         span = np.array([_depth_span(cam, mesh.bounds, args.near, args.far)])
-        bvh, items, _ = mesh.build(Vc)
         bvh_id = bvh.id
-    Vd = wp.array(Vc, dtype=wp.float64, device=dev)
     span_arr = wp.array(span, dtype=wp.float64, device=dev)
-    extent = float(np.abs(Vc).max(initial=0.0))
     _cpu.run([partial(wp.launch, km.curvecast, dim=b - a,
                       inputs=[Vd, mesh.F, items, wp.uint64(bvh_id), kpara.params(cam), span_arr,
                               extent, CURVE_PIECES, W, H, args.near, args.far, int(cull), a,
                               depth, face, bary], device=dev)
               for a, b in _cpu.ranges(H * W, dev, min_work=_cpu.MIN_WORK // 8)], [km], dev)
-    wp.synchronize_device(dev)  # the camera-frame BVH is freed on return
+    # another camera's render may replace the mesh's frame BVH and free this one as soon as
+    # nothing references it: wait for the caster before returning
+    wp.synchronize_device(dev)

@@ -397,3 +397,32 @@ def test_ray_caster_span_kept_on_the_camera_follows_mesh_and_clip_range(device):
         ok = ~reference.ambiguous_mesh(Vx, F, cam, 32, 24, **kw)
         assert (want.face[ok] >= 0).sum() > 20
         np.testing.assert_array_equal(got.face[ok], want.face[ok])
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_paraperspective_frame_bvh_follows_the_camera(device):
+    """A mesh keeps the camera-frame BVH of its last para-perspective camera: the same camera
+    reuses it, another camera gets its own (a stale one would cast against the wrong frame)."""
+    V, F = ck.scenes.default_mesh()
+    c1 = ck.scenes.default_cameras(32, 24)["ParaPerspective"]
+    pin = ck.scenes.default_cameras(32, 24)["Pinhole"]
+    R, t = ck.geometry.look_at(pin.center + np.array([0.4, -0.3, 0.0]), [0.0, 0.0, 0.0])
+    c2 = ck.ParaPerspective.from_pinhole(ck.Pinhole(pin.K, R, t), c1.zbar)
+    dm = ck.prepare_mesh(V, F, device=device)
+    for cam in (c1, c2, c1, c1):
+        got = ck.render_mesh(dm, None, cam, 32, 24, method="raycast", device=device)
+        want = reference.render_mesh(V, F, cam, 32, 24)
+        ok = ~reference.ambiguous_mesh(V, F, cam, 32, 24)
+        assert (want.face[ok] >= 0).sum() > 20
+        np.testing.assert_array_equal(got.face[ok], want.face[ok])
+        np.testing.assert_array_equal(got.depth[ok], want.depth[ok])
+    kept = dm.frame_bvh(c1.linear_stage())
+    assert dm.frame_bvh(c1.linear_stage()) is kept
+    assert dm.frame_bvh(c2.linear_stage()) is not kept
+    # the frame is the camera's linear stage [R | t] alone: another zbar shares it
+    c3 = ck.ParaPerspective(c1.K, c1.R, c1.t, zbar=1.3 * c1.zbar)
+    np.testing.assert_array_equal(c3.linear_stage(), c1.linear_stage())
+    assert dm.frame_bvh(c3.linear_stage()) is dm.frame_bvh(c1.linear_stage())
+    got = ck.render_mesh(dm, None, c3, 32, 24, method="raycast", device=device)
+    ok = ~reference.ambiguous_mesh(V, F, c3, 32, 24)
+    np.testing.assert_array_equal(got.face[ok], reference.render_mesh(V, F, c3, 32, 24).face[ok])
