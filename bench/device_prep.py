@@ -25,16 +25,18 @@ for mod in (kp, km, kk):
         print(path)
     # and for the CPU (x86-64 there as here), so the cpu/cuda agreement tests start at once
     wp.load_module(mod, device="cpu")
-for path in wp.compile_aot_module(km.RAYCAST["stage"].module, arch=90, use_ptx=False):
-    print(path)  # the ray casters' own module
-wp.load_module(km.RAYCAST["stage"].module, device="cpu")
+for mod in (km.RAYCAST["stage"].module, km.curvecast.module):  # the casters' own modules
+    for path in wp.compile_aot_module(mod, arch=90, use_ptx=False):
+        print(path)
+    wp.load_module(mod, device="cpu")
 if "--tuning" in sys.argv:  # the ray caster variants of bench/tuning.py, one module each
     sys.path.insert(0, os.path.join(root, "bench"))
     import tuning  # noqa: E402
 
     import points_probe  # noqa: E402
 
-    kernels = [k for v in tuning.raycast_variants("--sweep" in sys.argv).values() for k in (v if isinstance(v, tuple) else (v,))]
+    kernels = list(tuning.raycast_variants("--sweep" in sys.argv).values())
+    kernels += list(tuning.curvecast_variants().values())
     for mod in [k.module for k in kernels] + [points_probe]:
         for path in wp.compile_aot_module(mod, arch=90, use_ptx=False):
             print(path)

@@ -5,6 +5,7 @@ bench/raycast_filter.py (exact, bit-identical to the library) and Warp's own flo
 ``mesh_query_ray`` on a ``wp.Mesh`` (not exact: it differs near edges), in the same tiles.
 
     python bench/tuning.py raycast --device cuda:0 --faces 1000000 --width 1920 --height 1080
+    python bench/tuning.py curvecast ...   (the para-perspective curve caster's variants)
 
 Each configuration renders bench/mesh.py's height field and is checked bit for bit against the
 library; printed: the median GPU time of the caster's kernel (Warp's CUDA activity timer) and the
@@ -209,9 +210,71 @@ def tune_raycast(a, dev, sync, rows) -> None:
               f"(faces differing: {int((f != want.face).sum())})", flush=True)
 
 
+#: Para-perspective curve caster variants: (registers cap or None, block_dim, thread tiles or None).
+CURVE_VARIANTS = [(None, 256, None), (None, 128, (8, 4)), (128, 128, (8, 4)), (96, 128, (8, 4)),
+                  (80, 128, (8, 4)), (64, 128, (8, 4))]
+
+
+def curvecast_variants() -> dict:
+    """One para-perspective caster per CURVE_VARIANTS entry, each in a module of its own."""
+    from camkernels.kernels import mesh as km
+
+    out = {}
+    for regs, block, tile in CURVE_VARIANTS:
+        opts = {"module": "unique", "module_options": {"fuse_fp": False, "block_dim": block}}
+        if regs is not None:
+            opts["cuda_max_registers"] = regs
+        out[regs, block, tile] = km._make_curvecast(**opts)
+    return out
+
+
+def tune_curvecast(a, dev, sync, rows) -> None:
+    """The curve caster's variants on bench/mesh.py's height field through the para-perspective
+    approximation of its pinhole, launched as camkernels.mesh._curvecast launches the library's."""
+    import warp as wp
+
+    import camkernels as ck
+    from camkernels.kernels import mesh as km
+    from camkernels.kernels.cameras import paraperspective as kpara
+    from mesh import camera, height_field
+
+    V, F = height_field(a.faces)
+    cam = ck.ParaPerspective.from_pinhole(camera(a.width, a.height), 2.6)
+    dm = ck.prepare_mesh(V, F, device=dev, bvh="sah")
+    want = ck.render_mesh(dm, None, cam, a.width, a.height, method="raycast")
+    wall, total_ms, per = gpu_ms(lambda: ck.render_mesh(dm, None, cam, a.width, a.height, method="raycast",
+                                                        as_numpy=False), a.repeats, sync)
+    print(f"library curve caster: kernels {total_ms:.3f} ms  wall {wall:.3f} ms", flush=True)
+    rows.append({"variant": "library", "kernels_ms": total_ms, "wall_ms": wall})
+    Vd, extent, bvh, items = dm.frame_bvh(cam.linear_stage())
+    args = ck._render_args.render_args(cam, a.width, a.height)
+    span = wp.array([ck.mesh._depth_span(cam, dm.bounds, args.near, args.far)], dtype=wp.float64, device=dev)
+    n = a.width * a.height
+    out = (wp.empty(n, dtype=wp.float32, device=dev), wp.empty(n, dtype=wp.int64, device=dev),
+           wp.empty((n, 3), dtype=wp.float32, device=dev))
+    saved = km.RAYCAST_TILE
+    for (regs, block, tile), kern in curvecast_variants().items():
+        km.RAYCAST_TILE = tile
+        tiles, total = ck.mesh._ray_tiles(1, a.width, a.height)
+        opt = {"block_dim": block} if dev.startswith("cuda") else {}
+        inputs = [Vd, dm.F, items, wp.uint64(bvh.id), kpara.params(cam), span, extent,
+                  ck.mesh.CURVE_PIECES, a.width, a.height, args.near, args.far, 0, tiles, 0, *out]
+        fn = lambda: wp.launch(kern, dim=total, device=dev, inputs=inputs, **opt)  # noqa: E731,B023
+        wall, total_ms, _ = gpu_ms(fn, a.repeats, sync)
+        fn()
+        same = (np.array_equal(out[1].numpy(), want.face.ravel())
+                and out[0].numpy().tobytes() == want.depth.tobytes()
+                and out[2].numpy().tobytes() == want.bary.tobytes())
+        rows.append({"variant": ["curve", regs, block, tile], "kernel_ms": total_ms, "wall_ms": wall,
+                     "identical": same})
+        print(f"curvecast regs={regs} block={block} tile={tile}: kernel {total_ms:.3f} ms  wall "
+              f"{wall:.3f} ms  identical={same}", flush=True)
+    km.RAYCAST_TILE = saved
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("what", choices=["raycast"])
+    ap.add_argument("what", choices=["raycast", "curvecast"])
     ap.add_argument("--device", default="cuda:0")
     ap.add_argument("--faces", type=int, default=1_000_000)
     ap.add_argument("--width", type=int, default=1920)
@@ -235,7 +298,7 @@ def main(argv=None) -> int:
         wp.synchronize_device(dev)
 
     rows: list[dict] = []
-    tune_raycast(a, dev, sync, rows)
+    (tune_raycast if a.what == "raycast" else tune_curvecast)(a, dev, sync, rows)
     if a.json:
         with open(a.json, "w") as f:
             json.dump({"info": info, "rows": rows}, f, indent=1, default=str)

@@ -447,11 +447,14 @@ def _curvecast(mesh: DeviceMesh, cam: ParaPerspective, args, cull, empty_mesh, d
         span = np.array([_depth_span(cam, mesh.bounds, args.near, args.far)])
         bvh_id = bvh.id
     span_arr = wp.array(span, dtype=wp.float64, device=dev)
+    tiles, total = _ray_tiles(1, W, H)
+    block = {"block_dim": km.RAYCAST_BLOCK_DIM} if dev.startswith("cuda") else {}
     _cpu.run([partial(wp.launch, km.curvecast, dim=b - a,
                       inputs=[Vd, mesh.F, items, wp.uint64(bvh_id), kpara.params(cam), span_arr,
-                              extent, CURVE_PIECES, W, H, args.near, args.far, int(cull), a,
-                              depth, face, bary], device=dev)
-              for a, b in _cpu.ranges(H * W, dev, min_work=_cpu.MIN_WORK // 8)], [km], dev)
+                              extent, CURVE_PIECES, W, H, args.near, args.far, int(cull), tiles,
+                              a, depth, face, bary], device=dev, **block)
+              for a, b in _cpu.ranges(total, dev, min_work=_cpu.MIN_WORK // 8)],
+             [km.curvecast.module], dev)
     # another camera's render may replace the mesh's frame BVH and free this one as soon as
     # nothing references it: wait for the caster before returning
     wp.synchronize_device(dev)

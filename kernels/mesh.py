@@ -615,77 +615,93 @@ def hit_curve(aa: wp.float64, bb: wp.float64, zb: wp.float64, X0: wp.vec3d, X1: 
     return wp.vec4d(s, b0, b1, b2)
 
 
-@wp.kernel(enable_backward=False)
-def curvecast(Vc: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
-              items: wp.array(dtype=wp.int32), bvh: wp.uint64, cam: kpara.Params,
-              span: wp.array2d(dtype=wp.float64), extent: wp.float64, pieces: int, width: int, height: int,
-              near: wp.float64, far: wp.float64, cull: int, t0: int,
-              depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
-              bary: wp.array2d(dtype=wp.float32)):
-    """Para-perspective: walk the pixel's preimage curve in depth pieces, near to far; each
-    piece's box (the curve is monotone in camera coordinates) gathers candidate faces from the
-    camera-frame BVH, tested exactly; stop once a hit lies before the piece's end."""
-    i = wp.tid() + t0
-    row = i / width
-    col = i - row * width
-    u = wp.float64(col) + wp.float64(0.5)
-    v = wp.float64(row) + wp.float64(0.5)
-    b_ = (v - cam.cy) / cam.fy
-    a_ = ((u - cam.cx) - cam.skew * b_) / cam.fx
-    zb = cam.zbar
-    zz = zb * zb
-    best = EMPTY
-    best_s = wp.float64(wp.inf)
-    bst = wp.vec3d(ZERO, ZERO, ZERO)
-    z0 = span[0, 0]
-    z1 = span[0, 1]
-    if z0 <= z1:
-        step = (z1 - z0) / wp.float64(pieces)
-        for k in range(pieces):
-            za = z0 + wp.float64(k) * step
-            zc = z0 + wp.float64(k + 1) * step
-            if k == pieces - 1:
-                zc = z1
-            ga = (wp.float64(2.0) * zb - za) / zz
-            gc = (wp.float64(2.0) * zb - zc) / zz
-            pa = wp.vec3d(a_ / ga, b_ / ga, za)
-            big = wp.float32(3.0e38)
-            if gc > ZERO:
-                pc = wp.vec3d(a_ / gc, b_ / gc, zc)
-                lo3 = wp.min(pa, pc)
-                hi3 = wp.max(pa, pc)
-            else:
-                # the piece reaches the fold z = 2 Z, where (x, y) = (a, b) / g runs to infinity
-                lo3 = wp.vec3d(pa[0], pa[1], za)
-                hi3 = wp.vec3d(pa[0], pa[1], wp.float64(2.0) * zb)
-            pad = wp.float64(1e-6) * (ONE + extent + wp.max(wp.abs(lo3[0]), wp.abs(lo3[1]))
-                                      + wp.max(wp.abs(hi3[0]), wp.abs(hi3[1])) + wp.abs(hi3[2]))
-            lo32 = wp.vec3f(wp.float32(lo3[0] - pad), wp.float32(lo3[1] - pad), wp.float32(lo3[2] - pad))
-            hi32 = wp.vec3f(wp.float32(hi3[0] + pad), wp.float32(hi3[1] + pad), wp.float32(hi3[2] + pad))
-            if not (gc > ZERO):
-                if a_ > ZERO:
-                    hi32 = wp.vec3f(big, hi32[1], hi32[2])
-                if a_ < ZERO:
-                    lo32 = wp.vec3f(-big, lo32[1], lo32[2])
-                if b_ > ZERO:
-                    hi32 = wp.vec3f(hi32[0], big, hi32[2])
-                if b_ < ZERO:
-                    lo32 = wp.vec3f(lo32[0], -big, lo32[2])
-            query = wp.bvh_query_aabb(bvh, lo32, hi32)
-            item = int(0)
-            while wp.bvh_query_next(query, item):
-                f = items[item]
-                X0 = vertex(Vc, F[f, 0])
-                X1 = vertex(Vc, F[f, 1])
-                X2 = vertex(Vc, F[f, 2])
-                for root in range(2):
-                    h = hit_curve(a_, b_, zb, X0, X1, X2, cull, root)
-                    if accept(h[0], ZERO, wp.float64(2.0) * zb, near, far):
-                        key = hit_key(h[0], f)
-                        if key < best:
-                            best = key
-                            best_s = h[0]
-                            bst = wp.vec3d(h[1], h[2], h[3])
-            if best_s <= zc:
-                break
-    write_hit(i, best, bst, depth, face, bary)
+def _make_curvecast(**options):
+    @wp.kernel(enable_backward=False, **options)
+    def curvecast(Vc: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
+                  items: wp.array(dtype=wp.int32), bvh: wp.uint64, cam: kpara.Params,
+                  span: wp.array2d(dtype=wp.float64), extent: wp.float64, pieces: int, width: int,
+                  height: int, near: wp.float64, far: wp.float64, cull: int, tiles: wp.vec4i, t0: int,
+                  depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
+                  bary: wp.array2d(dtype=wp.float32)):
+        """Para-perspective: walk the pixel's preimage curve in depth pieces, near to far; each
+        piece's box (the curve is monotone in camera coordinates) gathers candidate faces from the
+        camera-frame BVH, tested exactly; stop once a hit lies before the piece's end."""
+        p = tile_pixel(wp.tid() + t0, tiles, width, height)
+        if p[1] < 0:
+            return
+        i = p[1] * width + p[2]
+        u = wp.float64(p[2]) + wp.float64(0.5)
+        v = wp.float64(p[1]) + wp.float64(0.5)
+        b_ = (v - cam.cy) / cam.fy
+        a_ = ((u - cam.cx) - cam.skew * b_) / cam.fx
+        zb = cam.zbar
+        zz = zb * zb
+        best = EMPTY
+        best_s = wp.float64(wp.inf)
+        bst = wp.vec3d(ZERO, ZERO, ZERO)
+        z0 = span[0, 0]
+        z1 = span[0, 1]
+        if z0 <= z1:
+            step = (z1 - z0) / wp.float64(pieces)
+            for k in range(pieces):
+                za = z0 + wp.float64(k) * step
+                zc = z0 + wp.float64(k + 1) * step
+                if k == pieces - 1:
+                    zc = z1
+                ga = (wp.float64(2.0) * zb - za) / zz
+                gc = (wp.float64(2.0) * zb - zc) / zz
+                pa = wp.vec3d(a_ / ga, b_ / ga, za)
+                big = wp.float32(3.0e38)
+                if gc > ZERO:
+                    pc = wp.vec3d(a_ / gc, b_ / gc, zc)
+                    lo3 = wp.min(pa, pc)
+                    hi3 = wp.max(pa, pc)
+                else:
+                    # the piece reaches the fold z = 2 Z, where (x, y) = (a, b) / g runs to infinity
+                    lo3 = wp.vec3d(pa[0], pa[1], za)
+                    hi3 = wp.vec3d(pa[0], pa[1], wp.float64(2.0) * zb)
+                pad = wp.float64(1e-6) * (ONE + extent + wp.max(wp.abs(lo3[0]), wp.abs(lo3[1]))
+                                          + wp.max(wp.abs(hi3[0]), wp.abs(hi3[1])) + wp.abs(hi3[2]))
+                lo32 = wp.vec3f(wp.float32(lo3[0] - pad), wp.float32(lo3[1] - pad), wp.float32(lo3[2] - pad))
+                hi32 = wp.vec3f(wp.float32(hi3[0] + pad), wp.float32(hi3[1] + pad), wp.float32(hi3[2] + pad))
+                if not (gc > ZERO):
+                    if a_ > ZERO:
+                        hi32 = wp.vec3f(big, hi32[1], hi32[2])
+                    if a_ < ZERO:
+                        lo32 = wp.vec3f(-big, lo32[1], lo32[2])
+                    if b_ > ZERO:
+                        hi32 = wp.vec3f(hi32[0], big, hi32[2])
+                    if b_ < ZERO:
+                        lo32 = wp.vec3f(lo32[0], -big, lo32[2])
+                query = wp.bvh_query_aabb(bvh, lo32, hi32)
+                item = int(0)
+                while wp.bvh_query_next(query, item):
+                    f = items[item]
+                    X0 = vertex(Vc, F[f, 0])
+                    X1 = vertex(Vc, F[f, 1])
+                    X2 = vertex(Vc, F[f, 2])
+                    for root in range(2):
+                        h = hit_curve(a_, b_, zb, X0, X1, X2, cull, root)
+                        if accept(h[0], ZERO, wp.float64(2.0) * zb, near, far):
+                            key = hit_key(h[0], f)
+                            if key < best:
+                                best = key
+                                best_s = h[0]
+                                bst = wp.vec3d(h[1], h[2], h[3])
+                if best_s <= zc:
+                    break
+        write_hit(i, best, bst, depth, face, bary)
+
+    return curvecast
+
+
+#: The para-perspective caster has a module of its own too, for blocks of RAYCAST_BLOCK_DIM in the
+#: ray casters' thread tiles, with at most CURVE_MAX_REGISTERS registers a thread (it takes 185
+#: uncapped; on an H100, 10^6 faces at 1920 x 1080: 6.26 ms uncapped in blocks of 256, row-major;
+#: 4.84 ms uncapped in 8 x 4 tiles of 128; at 128 / 96 / 80 / 64 registers: 3.04 / 3.48 / 3.74 /
+#: 4.17 ms; bench/tuning.py curvecast).
+CURVE_MAX_REGISTERS = 128
+CURVE_MODULE = "camkernels.kernels.curvecast"
+wp.set_module_options({"fuse_fp": False, "block_dim": RAYCAST_BLOCK_DIM}, module=CURVE_MODULE)
+curvecast = _make_curvecast(module=CURVE_MODULE, cuda_max_registers=CURVE_MAX_REGISTERS)
+
