@@ -20,6 +20,14 @@ import numpy as np
 
 #: Kernel threads (points, faces, pixels) below which a range is not worth its own thread.
 MIN_WORK = 1 << 15
+#: The extra per-thread key buffers of one CPU launch take at most this many bytes together.
+EXTRA_KEY_BYTES = 1 << 30
+
+
+def most_key_buffers(slots: int) -> int:
+    """How many key buffers of ``slots`` int64 keys one launch may have: the caller's own plus
+    extra ones within EXTRA_KEY_BYTES."""
+    return 1 + EXTRA_KEY_BYTES // (8 * max(1, slots))
 
 _pool: ThreadPoolExecutor | None = None
 _pool_size = 0

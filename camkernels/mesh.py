@@ -307,7 +307,7 @@ def _raster(mesh: DeviceMesh, cams, args, cull: bool, depth, face, bary) -> None
         # share of the faces and every n-th extra tile into its own key buffer (worth it once a
         # share has a face per 8 pixels), merged by min.
         n = len(_cpu.ranges(m * nf, dev, min_work=max(_cpu.MIN_WORK, npix // PIXELS_PER_SPLIT_FACE),
-                            most=1 + (1 << 30) // (8 * npix)))
+                            most=_cpu.most_key_buffers(npix)))
         g = EXTRA_GRID if not dev.startswith("cpu") else 1
         bufs = [keys] + [wp.full(npix, int(np.iinfo(np.int64).max), dtype=wp.int64, device=dev)
                          for _ in range(n - 1)]

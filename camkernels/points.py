@@ -165,9 +165,9 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
         stop = min(n, start + chunk)
         arr = _arrays.rows(pts, start, stop, dev)
         # on the CPU, ranges of the launch run on all cores, each into its own key buffer
-        # (worth it once each range has about a point per slot; at most 1 GiB of extra keys)
+        # (worth it once each range has about a point per slot; extra keys within EXTRA_KEY_BYTES)
         parts = _cpu.ranges(m * (stop - start), dev, min_work=max(_cpu.MIN_WORK, slots),
-                            most=1 + (1 << 30) // (8 * slots))
+                            most=_cpu.most_key_buffers(slots))
         while len(bufs) < len(parts):
             bufs.append(kp.empty_keys(slots, dev))
         if start > 0:
