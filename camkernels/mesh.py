@@ -3,6 +3,7 @@ or ray casting. Same arguments, results and semantics as ``camkernels.reference.
 
 from __future__ import annotations
 
+import threading
 import time
 from functools import partial
 from typing import Any
@@ -70,6 +71,7 @@ class DeviceMesh:
         self._bvh = None
         self._rows = None
         self._frame = None  # (key, frame data) of the last camera-frame BVH (para-perspective)
+        self._lock = threading.Lock()  # threads sharing the mesh build each of these once
         self.bvh_build_ms: float | None = None
 
     def boxes(self, V: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -104,38 +106,41 @@ class DeviceMesh:
 
     def bvh(self):
         """The world-space BVH over the valid faces and the map from its items to face indices."""
-        if self._bvh is None:
-            bvh, items, ms = self.build()
-            self._bvh = (bvh, items)
-            self.bvh_build_ms = ms
-        return self._bvh
+        with self._lock:
+            if self._bvh is None:
+                bvh, items, ms = self.build()
+                self._bvh = (bvh, items)
+                self.bvh_build_ms = ms
+            return self._bvh
 
     def frame_bvh(self, A: np.ndarray):
         """(vertices A (X, 1) as a float64 Warp array, their largest |coordinate|, BVH, items) for
-        the linear map A (a camera's ``linear_stage``); the last one is kept, so renders through
-        one camera build it once."""
+        the linear map A (a camera's ``linear_stage``); BVH and items are None when no face is
+        valid. The last one is kept, so renders through one camera build it once."""
         wp = _arrays.warp()
         key = A.tobytes()
-        entry = self._frame  # replaced whole: safe when threads share the mesh
-        if entry is None or entry[0] != key:
-            Vc = apply_linear(A, self.vertices)
-            bvh, items, _ = self.build(Vc) if len(self.valid_faces) else (None, None, None)
-            data = (wp.array(Vc, dtype=wp.float64, device=self.device),
-                    float(np.abs(Vc).max(initial=0.0)), bvh, items)
-            entry = self._frame = (key, data)
-        return entry[1]
+        with self._lock:
+            entry = self._frame
+            if entry is None or entry[0] != key:
+                Vc = apply_linear(A, self.vertices)
+                bvh, items, _ = self.build(Vc) if len(self.valid_faces) else (None, None, None)
+                data = (wp.array(Vc, dtype=wp.float64, device=self.device),
+                        float(np.abs(Vc).max(initial=0.0)), bvh, items)
+                entry = self._frame = (key, data)
+            return entry[1]
 
     def rows(self):
         """(items, 9) float64 Warp array: BVH item r's triangle (X0, X1, X2) in one row, so the
         ray casters read a candidate in one load (2D segments: (items, 4), (X0, X1); one row of
         zeros for a mesh without valid faces)."""
-        if self._rows is None:
-            wp = _arrays.warp()
-            width = self.faces.shape[1] * self.world_dim
-            P = self.vertices[self.faces[self.valid_faces]].reshape(len(self.valid_faces), width)
-            self._rows = wp.array(P if len(P) else np.zeros((1, width)), dtype=wp.float64,
-                                  device=self.device)
-        return self._rows
+        with self._lock:
+            if self._rows is None:
+                wp = _arrays.warp()
+                width = self.faces.shape[1] * self.world_dim
+                P = self.vertices[self.faces[self.valid_faces]].reshape(len(self.valid_faces), width)
+                self._rows = wp.array(P if len(P) else np.zeros((1, width)), dtype=wp.float64,
+                                      device=self.device)
+            return self._rows
 
 
 def prepare_mesh(vertices: Any, faces: Any = None, *, device: str | None = None,

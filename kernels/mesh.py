@@ -543,7 +543,8 @@ def _make_raycast(ray, Params, **options):
 
 #: The ray casters have a module of their own, compiled for blocks of RAYCAST_BLOCK_DIM threads
 #: with at most RAYCAST_MAX_REGISTERS registers a thread: Warp's BVH traversal and the float64
-#: ray state otherwise take 112 registers (144 before the packed rows), and the caster runs at
+#: ray state otherwise take 114 registers (144 before the packed rows; read from the sm_90
+#: cubin's register count), and the caster runs at
 #: low occupancy (on an H100, 10^6 faces at 1920 x 1080, row-major: 1.85 ms uncapped in blocks
 #: of 256, 0.94 ms at 96 registers in blocks of 128; packed rows in 8 x 4 tiles: 0.74 ms at 96,
 #: 0.71 ms at 80; bench/tuning.py).

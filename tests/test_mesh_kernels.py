@@ -353,11 +353,13 @@ def test_batch_size_guards():
 @pytest.mark.parametrize("tile", [(8, 4), (5, 3), (64, 2)])
 def test_ray_caster_thread_tiles_give_the_same_buffers(device, tile, monkeypatch):
     """Threads walking the image in tiles (partial tiles at the borders, batches, the line
-    camera) give the row-major caster's buffers: every pixel once, none outside."""
+    camera, the para-perspective curve caster) give the row-major caster's buffers: every pixel
+    once, none outside."""
     V, F = ck.scenes.default_mesh()
     P2, S2 = ck.scenes.default_polygon_2d()
     cams, others = ck.scenes.default_cameras(37, 23), ck.scenes.default_cameras(41, 29)
-    for name in ("Pinhole", "LinearPushbroom", "ProjectiveCamera(at infinity)", "LineCamera"):
+    for name in ("Pinhole", "LinearPushbroom", "ProjectiveCamera(at infinity)", "LineCamera",
+                 "ParaPerspective"):
         batch = [cams[name], others[name]]  # two different cameras: each pixel's own ray
         two = batch[0].world_dim == 2
         Vx, Fx, h = (P2, S2, None) if two else (V, F, 23)
