@@ -72,7 +72,7 @@ def tri_filter(S: wp.vec3f, D: wp.vec3f, Dm: wp.float32, alpha_r: wp.float32, s0
     return wp.vec3f(wp.float32(1.0), slo, shi)
 
 
-def filtered_caster(regs=None, block=128, module="unique", fallback=True, exact=True):
+def filtered_caster(regs=None, block=128, module="unique", exact=True):
     opts = {"module": module, "module_options": {"fuse_fp": False, "block_dim": block}}
     if regs is not None:
         opts["cuda_max_registers"] = regs
@@ -147,16 +147,18 @@ def filtered_caster(regs=None, block=128, module="unique", fallback=True, exact=
             rd = km.ray_from_stage(cams[ci], pu, pv)
             O = wp.vec3d(rd[0, 0], rd[0, 1], rd[0, 2])
             D = wp.vec3d(rd[1, 0], rd[1, 1], rd[1, 2])
-            if wp.static(not fallback) or over == 0:
+            if wp.static(not exact):  # the filtering traversal alone (timing only)
+                pass
+            elif over == 0:
                 for q in range(n):
-                    if wp.static(exact) and not (lsl[q] > U):
+                    if not (lsl[q] > U):
                         h = km.row_hit(O, D, rows, lst[q], cull)
                         if km.accept(h[0], lo, hi, near, far):
                             key = km.hit_key(h[0], items[lst[q]])
                             if key < best:
                                 best = key
                                 bb = wp.vec3d(h[1], h[2], h[3])
-            elif wp.static(fallback):  # the list overflowed: the exact traversal
+            else:  # the list overflowed: the exact traversal
                 maxd = wp.float32((s1 - s0) + margin)
                 query2 = wp.bvh_query_ray(bvh, S32, D32)
                 while wp.bvh_query_next(query2, item, maxd):

@@ -52,7 +52,7 @@ def raycast_variants(sweep: bool = False) -> dict:
     import raycast_filter as rf
 
     for regs, block, exact in FILTER_VARIANTS:
-        out["filtered", regs, block, exact] = rf.filtered_caster(regs, block, fallback=exact, exact=exact)
+        out["filtered", regs, block, exact] = rf.filtered_caster(regs, block, exact=exact)
     for block in (128, 256):
         out["bare", block] = bare_caster(block)
     return out
@@ -129,19 +129,24 @@ def tune_raycast(a, dev, sync, rows) -> None:
     km.RAYCAST_TILE = None  # the variants in row-major order, as first measured
     base = None
     variants = raycast_variants(a.sweep)
+
+    def measure_library(base):
+        """Wall ms, kernels ms, caster ms of the library's render as now configured, whether its
+        buffers equal ``base`` (the first measured), and base."""
+        fn = lambda: ck.render_mesh(dm, None, cam, a.width, a.height, method="raycast", as_numpy=False)  # noqa: E731
+        wall, total, per = gpu_ms(fn, a.repeats, sync)
+        got = fn()
+        got = tuple(x.numpy().tobytes() for x in (got.face, got.depth, got.bary))
+        return (wall, total, sum(v for k, v in per.items() if "raycast" in k), base is None or got == base,
+                base or got)
+
     for key, kern in variants.items():
         if isinstance(key[0], str):
             continue
         regs, block = key
         km.RAYCAST["stage"] = kern
         km.RAYCAST_BLOCK_DIM = block
-        fn = lambda: ck.render_mesh(dm, None, cam, a.width, a.height, method="raycast", as_numpy=False)  # noqa: E731
-        wall, total, per = gpu_ms(fn, a.repeats, sync)
-        ray_ms = sum(v for k, v in per.items() if "raycast" in k)
-        got = fn()
-        got = tuple(x.numpy().tobytes() for x in (got.face, got.depth, got.bary))
-        same = base is None or got == base
-        base = base or got
+        wall, total, ray_ms, same, base = measure_library(base)
         rows.append({"cuda_max_registers": regs, "block_dim": block, "raycast_ms": ray_ms,
                      "kernels_ms": total, "wall_ms": wall, "identical": same})
         print(f"raycast regs={regs} block={block}: kernel {ray_ms:.3f} ms  wall {wall:.3f} ms  "
@@ -149,13 +154,7 @@ def tune_raycast(a, dev, sync, rows) -> None:
     km.RAYCAST["stage"], km.RAYCAST_BLOCK_DIM = saved[:2]
     for tile in RAYCAST_TILES:
         km.RAYCAST_TILE = tile
-        fn = lambda: ck.render_mesh(dm, None, cam, a.width, a.height, method="raycast", as_numpy=False)  # noqa: E731
-        wall, total, per = gpu_ms(fn, a.repeats, sync)
-        ray_ms = sum(v for k, v in per.items() if "raycast" in k)
-        got = fn()
-        got = tuple(x.numpy().tobytes() for x in (got.face, got.depth, got.bary))
-        same = base is None or got == base
-        base = base or got
+        wall, total, ray_ms, same, base = measure_library(base)
         rows.append({"cuda_max_registers": km.RAYCAST_MAX_REGISTERS, "block_dim": km.RAYCAST_BLOCK_DIM,
                      "tile": tile, "raycast_ms": ray_ms, "kernels_ms": total, "wall_ms": wall,
                      "identical": same})

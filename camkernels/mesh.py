@@ -310,7 +310,7 @@ def _raster(mesh: DeviceMesh, cams, args, cull: bool, depth, face, bary) -> None
         # tile 0 of every face, then a grid of g threads strides over the other tiles, whose
         # number stays on the device (nothing waits for the host). On the CPU each thread takes a
         # share of the faces and every n-th extra tile into its own key buffer (worth it once a
-        # share has a face per 8 pixels), merged by min.
+        # share has a face per PIXELS_PER_SPLIT_FACE pixels), merged by min.
         n = len(_cpu.ranges(m * nf, dev, min_work=max(_cpu.MIN_WORK, npix // PIXELS_PER_SPLIT_FACE),
                             most=_cpu.most_key_buffers(npix)))
         g = EXTRA_GRID if not dev.startswith("cpu") else 1
