@@ -43,15 +43,15 @@ if has tests; then
   echo "pytest cuda:0 rc=$? in $(( $(date +%s) - t0 )) s" | tee -a "$OUT/tests.txt"
   t0=$(date +%s)
   CAMKERNELS_DEVICES=cpu,cuda:0 timeout ${CROSS_LIMIT:-200} python3 -m pytest -q -p no:cacheprovider tests \
-    -k "agree or repeated or chunks" > "$OUT/tests_cross.txt" 2>&1
+    -k "agree or repeated or chunks or prepared" > "$OUT/tests_cross.txt" 2>&1
   echo "pytest cpu+cuda:0 agreement rc=$? in $(( $(date +%s) - t0 )) s" | tee -a "$OUT/tests_cross.txt"
   for f in tests tests_cross; do grep -E "passed|failed|error" "$OUT/$f.txt" | tail -n 2; grep -E "^FAILED|^ERROR" "$OUT/$f.txt" | head -n 15; done
 fi
 if has quick; then
   timeout ${QUICK_LIMIT:-60} python3 bench/points.py --device cuda:0 --reference-max 0 --repeats 20 --n 100000000 \
-    --width 1920 --height 1080 --json "$OUT/points_1e8.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/points_gpu.txt"
+    --width 1920 --height 1080 --prepared --json "$OUT/points_1e8.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/points_gpu.txt"
   timeout ${QUICK_LIMIT:-60} python3 bench/points.py --device cuda:0 --reference-max 0 --repeats 20 --n 100000000 \
-    --width 1920 --height 1080 --cloud scene --baselines none --json "$OUT/points_1e8_scene.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/points_gpu.txt"
+    --width 1920 --height 1080 --cloud scene --baselines none --prepared --json "$OUT/points_1e8_scene.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/points_gpu.txt"
   timeout ${QUICK_LIMIT:-60} python3 bench/mesh.py --device cuda:0 --repeats 20 --reference-max 0 --faces 1000000 \
     --width 1920 --height 1080 --bvh sah --json "$OUT/mesh_1e6.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/mesh_gpu.txt"
   timeout ${QUICK_LIMIT:-60} python3 bench/points_probe.py --device cuda:0 --n 100000000 --width 1920 --height 1080 \

@@ -3,7 +3,7 @@ installed, Open3D's ``PointCloud.project_to_depth_image`` and a torch ``scatter_
 z-buffer, on the same points and camera.
 
     python bench/points.py --device cpu --n 10000000 --width 640 --height 480
-    python bench/points.py --device cuda:0 --n 100000000 --width 1920 --height 1080
+    python bench/points.py --device cuda:0 --n 100000000 --width 1920 --height 1080 --prepared
 
 Prints one line per measurement (median of --repeats after --warmup runs) and, with --json, writes
 them to a file. Timings: wall clock around the call with the device synchronised; for CUDA also
@@ -91,6 +91,8 @@ def main(argv=None) -> int:
                     help="time the numpy reference up to this many points")
     ap.add_argument("--baselines", default="open3d,torch",
                     help="comma list of optional baselines to try (open3d, torch)")
+    ap.add_argument("--prepared", action="store_true",
+                    help="also render the cloud sorted once by prepare_points (its time apart)")
     ap.add_argument("--json", help="write the measurements to this file")
     a = ap.parse_args(argv)
 
@@ -119,6 +121,28 @@ def main(argv=None) -> int:
     report(rows, f"camkernels {a.camera} k={a.k} r={a.radius} on {dev}", a.n, t)
     if dev.startswith("cuda"):
         gpu_breakdown(rows, lambda: ck.render_points(Xd, cam, a.width, h, device=dev, as_numpy=False, **kw))
+    if a.prepared:
+        # the cloud sorted once (prepare_points), then rendered through the camera
+        prep, dp = [], None
+        for _ in range(2):  # the first call compiles the sorting kernels
+            dp = None  # free the last copy first
+            dp = ck.prepare_points(Xd, dim=cam.world_dim)
+            prep.append(dp.prepare_ms)
+        rows.append({"what": "prepare_points (Morton sort on the device)", "n": a.n,
+                     "ms": prep[-1], "first_ms": prep[0]})
+        print(f"prepare_points: {prep[-1]:.3f} ms (first call {prep[0]:.3f} ms)", flush=True)
+        t = timed(lambda: ck.render_points(dp, cam, a.width, h, as_numpy=False, **kw),
+                  a.repeats, a.warmup, sync)
+        report(rows, f"camkernels {a.camera} k={a.k} r={a.radius} on {dev}, prepared cloud", a.n, t)
+        if dev.startswith("cuda"):
+            gpu_breakdown(rows, lambda: ck.render_points(dp, cam, a.width, h, as_numpy=False, **kw))
+        got = ck.render_points(dp, cam, a.width, h, **kw)
+        want = ck.render_points(Xd, cam, a.width, h, **kw)
+        same = got.index.tobytes() == want.index.tobytes() and got.depth.tobytes() == want.depth.tobytes()
+        rows[-1]["equals_array"] = same
+        print(f"prepared cloud's buffers equal the array's: {same}", flush=True)
+        del dp
+    if dev.startswith("cuda"):
         # the floor: reading the xyz once (a device-to-device copy of the same bytes)
         tmp = wp.empty_like(Xd)
         t = timed(lambda: wp.copy(tmp, Xd), a.repeats, a.warmup, sync)

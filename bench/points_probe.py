@@ -274,6 +274,11 @@ def main(argv=None) -> int:
     ap.add_argument("--warmup", type=int, default=3)
     ap.add_argument("--blocks", default="264,396,1056",
                     help="block counts of key32_shared (the H100 has 132 SMs)")
+    ap.add_argument("--sorted", action="store_true",
+                    help="also the cloud in prepare_points' Morton order (the minimal kernel and the library)")
+    ap.add_argument("--interleave", default="32,256,2048",
+                    help="with --sorted: the interleaved chunk sizes to try besides plain Morton order")
+    ap.add_argument("--only", help="run only the cases whose names contain one of these |-separated parts")
     ap.add_argument("--json")
     a = ap.parse_args(argv)
     wp.config.log_level = wp.LOG_WARNING
@@ -322,6 +327,25 @@ def main(argv=None) -> int:
         ("camkernels render_points (depth+index)",
          lambda: ck.render_points(Xd, cam, W, H, device=dev, as_numpy=False)),
     ]
+    if a.sorted:
+        saved = dict(ck.points.INTERLEAVE)
+        for chunk in [0] + [int(c) for c in a.interleave.split(",") if c]:
+            ck.points.INTERLEAVE.update(cpu=chunk, cuda=chunk)
+            dp = ck.prepare_points(Xd)
+            what = f"chunks of {chunk} interleaved" if chunk else "plain Morton order"
+            cases += [
+                (f"fill keys + key32 on the sorted xyz ({what})",
+                 with_fill(lambda p=dp.points: wp.launch(key32, dim=a.n, inputs=[p, M32, f32, W, H, keys],
+                                                         device=dev))),
+                (f"camkernels render_points(prepare_points(xyz)) ({what})",
+                 lambda d=dp: ck.render_points(d, cam, W, H, as_numpy=False)),
+            ]
+            if chunk == 0:
+                cases.append(("camkernels render_points, sorted xyz as an array (no order array)",
+                              lambda p=dp.points: ck.render_points(p, cam, W, H, device=dev, as_numpy=False)))
+        ck.points.INTERLEAVE.update(saved)
+    if a.only:
+        cases = [c for c in cases if any(o in c[0] for o in a.only.split("|"))]
     sx, sy = 4, 3
     cols = -(-W >> sx)
     ntiles = cols * -(-H >> sy)
@@ -345,7 +369,7 @@ def main(argv=None) -> int:
     if ntiles <= TABLE:
         with_fill(launch(key32, M32, f32, W, H, keys))()
         want = keys.numpy()
-        for blocks in [int(x) for x in a.blocks.split(",")]:
+        for blocks in [int(x) for x in a.blocks.split(",") if x]:
             rounds(blocks)()
             same = bool((keys.numpy() == want).all())
             cases.append((f"rounds, bounds in shared memory, {blocks} blocks (same keys: {same})",

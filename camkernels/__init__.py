@@ -6,7 +6,7 @@ from .cameras import (AffineCamera, Camera, LineCamera, LinearPushbroom, Orthogr
                       ParaPerspective, Pinhole, ProjectiveCamera, ScaledOrthographic,
                       WeakPerspective)
 from .mesh import DeviceMesh, prepare_mesh, render_mesh
-from .points import project_points, render_points
+from .points import DevicePoints, prepare_points, project_points, render_points
 from .results import MeshBuffers, PointBuffers, Projection
 
 __version__ = "0.1.0"
@@ -14,5 +14,5 @@ __version__ = "0.1.0"
 __all__ = [
     "Camera", "Pinhole", "ProjectiveCamera", "Orthographic", "ScaledOrthographic",
     "WeakPerspective", "ParaPerspective", "AffineCamera", "LinearPushbroom", "LineCamera",
-    "project_points", "render_points", "render_mesh", "prepare_mesh", "DeviceMesh", "Projection", "PointBuffers", "MeshBuffers", "geometry", "conventions", "reference", "scenes",
+    "project_points", "render_points", "prepare_points", "DevicePoints", "render_mesh", "prepare_mesh", "DeviceMesh", "Projection", "PointBuffers", "MeshBuffers", "geometry", "conventions", "reference", "scenes",
 ]

@@ -6,6 +6,8 @@ pixel-equal); see the README's conventions.
 
 from __future__ import annotations
 
+import math
+import time
 from functools import partial
 from typing import Any
 
@@ -16,6 +18,25 @@ from .results import PointBuffers, Projection
 
 #: Largest number of points one launch takes (the key's index word and Warp's launch size).
 MAX_CHUNK = 2**31 - 1
+#: Largest cloud ``prepare_points`` takes (its sort runs over twice as many slots).
+MAX_PREPARED = 2**30
+#: Points of the sample whose coordinate percentiles set the Morton grid of ``prepare_points``.
+GRID_SAMPLE = 65536
+#: Chunk of ``prepare_points``' storage order by device kind: on a GPU the Morton-sorted cloud
+#: is stored in chunks of this many points (a thread block's worth), consecutive chunks far apart
+#: in Morton order, so a block's points stay neighbours while the ~10^5 points in flight at once
+#: spread over the whole cloud instead of crowding a few pixels (whose stale early depth tests
+#: would all pass and queue atomics on the same keys). 0: plain Morton order (the CPU runs the
+#: points in order on few threads).
+INTERLEAVE = {"cpu": 0, "cuda": 256}
+
+
+def _interleave_step(full: int) -> int:
+    """A stride coprime to ``full`` near full / golden ratio (consecutive chunks land far apart)."""
+    step = max(1, int(full * 0.6180339887))
+    while math.gcd(step, full) != 1:
+        step += 1
+    return step
 
 
 def _kernels():
@@ -35,6 +56,123 @@ def _resolve(keys, offset: int, depth, index, device: str) -> None:
 
 
 _NO_CAMERAS: dict = {}  # an empty parameter array per (kind, device): the single-camera launch
+_NO_ORDER: dict = {}  # an empty order array per device: points in their own order
+
+
+def _no_order(device: str):
+    if device not in _NO_ORDER:
+        _NO_ORDER[device] = _arrays.warp().empty(0, dtype=_arrays.warp().int32, device=device)
+    return _NO_ORDER[device]
+
+
+class DevicePoints:
+    """A point cloud stored once on a Warp device in spatial order, for many renders.
+
+    The points are sorted by the Morton code of a 2^bits grid cell (10 bits an axis in 3D, 15 in
+    2D; the grid spans the 0.1 and 99.9 percentiles of each coordinate over a sample of
+    ``GRID_SAMPLE`` points, coordinates outside fall in the border cells, non-finite points
+    last; on a GPU stored in interleaved chunks, see ``INTERLEAVE``). Neighbouring threads then
+    project to neighbouring pixels through any camera, so the key buffer's early depth tests and
+    atomics hit the caches instead of one random memory sector each. Each stored point keeps its original index, which is what keys, ties and
+    outputs use: ``render_points`` and ``project_points`` give exactly the results of the
+    original array. Pass it as ``points``; build it with :func:`prepare_points`.
+
+    Attributes:
+        points: (N, dim) Warp array (the input's float32 / float64) in storage order.
+        order: (N,) int32 Warp array: the original index of each stored point.
+        world_dim: 3, or 2 for line-camera clouds.
+        device: the Warp device name.
+        prepare_ms: time of the upload and sort in milliseconds.
+    """
+
+    def __init__(self, points: Any, *, dim: int = 3, device: str | None = None) -> None:
+        wp = _arrays.warp()
+        _, kp = _kernels()
+        if dim not in (2, 3):
+            raise ValueError(f"dim must be 2 or 3, got {dim!r}")
+        if isinstance(points, DevicePoints):
+            raise TypeError("points is already a DevicePoints")
+        pts = _arrays.points_input(points, dim)
+        dev = _arrays.resolve_device(device, points)
+        n = _arrays.n_rows(pts)
+        if n > MAX_PREPARED:
+            raise ValueError(f"points: prepare_points takes at most 2**30 points, got {n}: "
+                             "render larger clouds from arrays with chunk_size")
+        t = time.perf_counter()
+        arr = _arrays.rows(pts, 0, n, dev)
+        codes = wp.empty(2 * n, dtype=wp.int32, device=dev)
+        ids = wp.empty(2 * n, dtype=wp.int32, device=dev)
+        lo, scale = self._grid(arr, n, 10 if dim == 3 else 15, dev)
+        out = wp.empty((n, dim), dtype=arr.dtype, device=dev)
+        if n:
+            _cpu.run([partial(wp.launch, kp.MORTON[arr.dtype], dim=b - a,
+                              inputs=[arr, lo, scale, a, codes, ids], device=dev)
+                      for a, b in _cpu.ranges(n, dev)], [kp], dev)
+            wp.utils.radix_sort_pairs(codes, ids, n, 0, 31)
+            chunk = INTERLEAVE["cuda" if dev.startswith("cuda") else "cpu"]
+            if chunk and n // chunk > 1:
+                full = n // chunk
+                wp.launch(kp.interleave, dim=n, inputs=[ids, chunk, wp.int64(_interleave_step(full)),
+                                                        full, codes], device=dev)
+                ids = codes  # the sort keys are spent; their first n slots now hold the order
+            _gather(arr, ids, out, n, dev)
+        self.points = out
+        self.order = wp.clone(ids[:n]) if n else wp.empty(0, dtype=wp.int32, device=dev)
+        self.world_dim = dim
+        self.device = dev
+        wp.synchronize_device(dev)
+        self.prepare_ms = 1e3 * (time.perf_counter() - t)
+
+    @staticmethod
+    def _grid(arr, n: int, bits: int, dev: str):
+        """(lo, scale) as float64 3-vectors: the Morton grid of cells 1/scale wide from lo."""
+        wp = _arrays.warp()
+        dim = arr.shape[1]
+        m = min(n, GRID_SAMPLE)
+        lo, scale = np.zeros(3), np.zeros(3)
+        if m:
+            pick = wp.array(np.linspace(0, n - 1, m).astype(np.int32), dtype=wp.int32, device=dev)
+            sample = wp.empty((m, dim), dtype=arr.dtype, device=dev)
+            _gather(arr, pick, sample, m, dev)
+            S = sample.numpy().astype(np.float64)
+            S = S[np.all(np.isfinite(S), axis=1)]
+            if len(S):
+                a, b = np.percentile(S, [0.1, 99.9], axis=0)
+                lo[:dim] = a
+                span = b - a
+                with np.errstate(divide="ignore", over="ignore"):
+                    cells = np.where(span > 0, 2.0**bits / span, 0.0)
+                scale[:dim] = np.where(np.isfinite(cells), cells, 0.0)
+        return wp.vec3d(*lo), wp.vec3d(*scale)
+
+    @property
+    def n(self) -> int:
+        """Number of points."""
+        return int(self.points.shape[0])
+
+
+def _gather(src, ids, out, n: int, dev: str) -> None:
+    """out[j] = src[ids[j]] for j < n (split over the CPU's threads)."""
+    wp = _arrays.warp()
+    _, kp = _kernels()
+    _cpu.run([partial(wp.launch, kp.GATHER[src.dtype], dim=b - a, inputs=[src, ids, a, out],
+                      device=dev) for a, b in _cpu.ranges(n, dev)], [kp], dev)
+
+
+def prepare_points(points: Any, *, dim: int = 3, device: str | None = None) -> DevicePoints:
+    """Upload and spatially sort a point cloud once for many renders (``DevicePoints``).
+
+    Args:
+        points: (N, 3) float32/float64 world points ((N, 2) with ``dim=2`` for the line
+            camera), N <= 2**30: numpy, Warp array or DLPack tensor.
+        dim: 3, or 2 for line-camera clouds.
+        device: Warp device; default the input's device, else "cpu".
+
+    Returns:
+        ``DevicePoints`` for ``render_points`` / ``project_points``: the same buffers as the
+        array gives, faster when many points share pixels.
+    """
+    return DevicePoints(points, dim=dim, device=device)
 
 
 def _camera_array(cams, device: str, kind: str | None = None):
@@ -56,6 +194,18 @@ def kernel_params(camera):
     return camera._memo("point_params", lambda: kc.KINDS[camera.kind].params(camera))
 
 
+def _points_arg(points: Any, dim: int, device: Any, camera):
+    """(points input, order array or None, device name) of an array or a ``DevicePoints``."""
+    if not isinstance(points, DevicePoints):
+        return _arrays.points_input(points, dim), None, _arrays.resolve_device(device, points)
+    if points.world_dim != dim:
+        raise ValueError(f"points: a {type(camera).__name__} needs {dim}D points, the DevicePoints "
+                         f"holds {points.world_dim}D")
+    if device is not None and _arrays.resolve_device(device, None) != points.device:
+        raise ValueError(f"device {device!r} differs from the DevicePoints' {points.device!r}")
+    return points.points, points.order, points.device
+
+
 def project_points(points: Any, camera: Any, *, near: float | None = None,
                    far: float | None = None, device: str | None = None,
                    as_numpy: bool = True) -> Projection:
@@ -65,7 +215,7 @@ def project_points(points: Any, camera: Any, *, near: float | None = None,
     Args:
         points: (N, 3) float32/float64 world points ((N, 2) for the line camera): a numpy array,
             a Warp array, or a DLPack tensor such as a torch tensor (shared, not copied, when it
-            is on ``device``).
+            is on ``device``), or a ``DevicePoints`` (results in the original order).
         camera: a camera model or a sequence of cameras of one model.
         near, far: optional inclusive depth range for ``valid``.
         device: Warp device ("cpu", "cuda:0"); default: the input's device, else "cpu".
@@ -79,8 +229,7 @@ def project_points(points: Any, camera: Any, *, near: float | None = None,
     cams, batched = _render_args.cameras_arg(camera)
     lo, hi = _checks.near_far(near, far)
     dim = cams[0].world_dim
-    pts = _arrays.points_input(points, dim)
-    dev = _arrays.resolve_device(device, points)
+    pts, order, dev = _points_arg(points, dim, device, cams[0])
     wp = _arrays.warp()
     kc, kp = _kernels()
     n, m = _arrays.n_rows(pts), len(cams)
@@ -97,8 +246,9 @@ def project_points(points: Any, camera: Any, *, near: float | None = None,
         tasks = []
         for a, b in _cpu.ranges(stop - start, dev, min_work=max(1, _cpu.MIN_WORK // m)):
             arr = _arrays.rows(pts, start + a, start + b, dev)
+            perm = order[start + a:start + b] if order is not None else _no_order(dev)
             tasks.append(partial(wp.launch, kp.PROJECT[cams[0].kind, arr.dtype], dim=(m, b - a),
-                                 inputs=[arr, cam_arr, lo, hi, start + a, uv, depth, valid],
+                                 inputs=[arr, perm, cam_arr, lo, hi, start + a, uv, depth, valid],
                                  device=dev))
         _cpu.run(tasks, [kp], dev)
     lead = (m,) if batched else ()
@@ -120,7 +270,8 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
 
     Args:
         points: (N, 3) float32/float64 world points ((N, 2) for the line camera): numpy, Warp
-            array or DLPack tensor (torch); non-finite points are skipped.
+            array or DLPack tensor (torch); non-finite points are skipped. A ``DevicePoints``
+            from :func:`prepare_points` gives the same buffers, faster on large clouds.
         camera: a camera model, or a sequence of M cameras of one model (one launch over (M, N),
             the points read once per chunk, never copied per camera).
         width, height: image size in pixels (line camera: ``height`` None or 1).
@@ -138,8 +289,7 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
     """
     args = _render_args.render_args(camera, width, height, radius=radius, k=k, near=near, far=far)
     dim = args.cameras[0].world_dim
-    pts = _arrays.points_input(points, dim)
-    dev = _arrays.resolve_device(device, points)
+    pts, order, dev = _points_arg(points, dim, device, args.cameras[0])
     n, m = _arrays.n_rows(pts), len(args.cameras)
     slots = m * args.height * args.width * args.k
     if slots > 2**31 - 1:
@@ -176,9 +326,10 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
         if len(parts) > 1 and args.k > 1 and spare is None:
             spare = wp.empty_like(keys)
         kern = kp.RENDER[args.cameras[0].kind, arr.dtype]
+        perm = order[start:stop] if order is not None else _no_order(dev)
         _cpu.run([partial(wp.launch, kern, dim=b - a,
-                          inputs=[arr, cam0, cams, args.width, args.height, args.k, args.radius,
-                                  args.near, args.far, a, buf], device=dev)
+                          inputs=[arr, perm, cam0, cams, args.width, args.height, args.k,
+                                  args.radius, args.near, args.far, a, buf], device=dev)
                   for (a, b), buf in zip(parts, bufs)], [kp], dev)
         _cpu.merge_keys(bufs[:len(parts)], args.k, spare, dev)
         if start == 0:
@@ -188,7 +339,8 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
             tmp = (wp.empty_like(depth), wp.empty_like(index), wp.empty_like(depth),
                    wp.empty_like(index))
         cd, ci, od, oi = tmp
-        _resolve(keys, start, cd, ci, dev)
+        # a sorted cloud's keys hold global indices already
+        _resolve(keys, start if order is None else 0, cd, ci, dev)
         wp.launch(kp.merge, dim=slots // args.k, inputs=[depth, index, cd, ci, args.k, od, oi],
                   device=dev)
         depth, index, tmp = od, oi, (cd, ci, depth, index)

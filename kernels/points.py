@@ -110,13 +110,17 @@ def _make(kind: str, dtype):
         return img_from_cam(cam, cam_from_world(cam, load(points, i)))
 
     @wp.kernel(enable_backward=False)
-    def project(points: wp.array2d(dtype=dtype), cams: wp.array(dtype=Params),
-                near: wp.float64, far: wp.float64, offset: int, uv: wp.array3d(dtype=wp.float64),
-                depth: wp.array2d(dtype=wp.float64), valid: wp.array2d(dtype=wp.bool)):
-        """Per-point image coordinates, depth and validity (point i goes to slot offset + i)."""
+    def project(points: wp.array2d(dtype=dtype), order: wp.array(dtype=wp.int32),
+                cams: wp.array(dtype=Params), near: wp.float64, far: wp.float64, offset: int,
+                uv: wp.array3d(dtype=wp.float64), depth: wp.array2d(dtype=wp.float64),
+                valid: wp.array2d(dtype=wp.bool)):
+        """Per-point image coordinates, depth and validity (point i goes to slot offset + i, or
+        to slot order[i] of a spatially sorted cloud)."""
         ci, i = wp.tid()
         r = image(cams[ci], points, i)
         o = offset + i
+        if order.shape[0] > 0:
+            o = order[i]
         uv[ci, o, 0] = r[0]
         if uv.shape[2] == 2:
             uv[ci, o, 1] = r[1]
@@ -124,11 +128,13 @@ def _make(kind: str, dtype):
         valid[ci, o] = finite(r[0]) and finite(r[1]) and finite(r[2]) and r[2] >= near and r[2] <= far
 
     @wp.kernel(enable_backward=False)
-    def render(points: wp.array2d(dtype=dtype), cam0: Params, cams: wp.array(dtype=Params),
-               width: int, height: int, k: int, radius: wp.float64, near: wp.float64,
-               far: wp.float64, t0: int, keys: wp.array(dtype=wp.int64)):
+    def render(points: wp.array2d(dtype=dtype), order: wp.array(dtype=wp.int32), cam0: Params,
+               cams: wp.array(dtype=Params), width: int, height: int, k: int,
+               radius: wp.float64, near: wp.float64, far: wp.float64, t0: int,
+               keys: wp.array(dtype=wp.int64)):
         """Insert every drawable point's key into the pixels it covers; thread t (from t0) is
-        point t % N of camera t // N (a single camera comes by value, ``cams`` then empty)."""
+        point t % N of camera t // N (a single camera comes by value, ``cams`` then empty); the
+        key holds order[i] for a spatially sorted cloud, else i."""
         t = wp.tid() + t0
         ci = int(0)
         i = t
@@ -139,16 +145,91 @@ def _make(kind: str, dtype):
             ci = t / points.shape[0]
             i = t - ci * points.shape[0]
             r = image(cams[ci], points, i)
-        draw(r[0], r[1], r[2], ci, i, width, height, k, radius, near, far, keys)
+        j = i
+        if order.shape[0] > 0:
+            j = order[i]
+        draw(r[0], r[1], r[2], ci, j, width, height, k, radius, near, far, keys)
 
     return project, render
 
 
+@wp.func
+def spread(q: int, dim: int) -> int:
+    """The bits of q (< 2^10 in 3D, < 2^15 in 2D) moved to every dim-th bit position."""
+    x = q
+    if dim == 3:
+        x = (x | (x << 16)) & 0x030000FF
+        x = (x | (x << 8)) & 0x0300F00F
+        x = (x | (x << 4)) & 0x030C30C3
+        x = (x | (x << 2)) & 0x09249249
+    else:
+        x = (x | (x << 8)) & 0x00FF00FF
+        x = (x | (x << 4)) & 0x0F0F0F0F
+        x = (x | (x << 2)) & 0x33333333
+        x = (x | (x << 1)) & 0x55555555
+    return x
+
+
+def _make_sorting(dtype):
+    @wp.kernel(enable_backward=False)
+    def morton(points: wp.array2d(dtype=dtype), lo: wp.vec3d, scale: wp.vec3d, t0: int,
+               codes: wp.array(dtype=wp.int32), ids: wp.array(dtype=wp.int32)):
+        """Sort key of point i = t0 + tid: the Morton code of its cell, q_a = clamp(floor((X_a -
+        lo_a) scale_a), 0, 2^bits - 1) interleaved (10 bits an axis in 3D, 15 in 2D); 2^30 (last)
+        if not finite."""
+        i = wp.tid() + t0
+        dim = points.shape[1]
+        ids[i] = i
+        bad = int(0)
+        for a in range(dim):
+            if not finite(wp.float64(points[i, a])):
+                bad = 1
+        code = int(1 << 30)
+        if bad == 0:
+            code = int(0)
+            top = wp.float64(1023.0)
+            if dim == 2:
+                top = wp.float64(32767.0)
+            for a in range(dim):
+                f = (wp.float64(points[i, a]) - lo[a]) * scale[a]
+                if not (f >= ZERO):  # also NaN from an overflowed difference
+                    f = ZERO
+                code = code | (spread(int(wp.min(wp.floor(f), top)), dim) << a)
+        codes[i] = code
+
+    @wp.kernel(enable_backward=False)
+    def gather(points: wp.array2d(dtype=dtype), ids: wp.array(dtype=wp.int32), t0: int,
+               out: wp.array2d(dtype=dtype)):
+        """Row j = t0 + tid of out is row ids[j] of points."""
+        j = wp.tid() + t0
+        r = ids[j]
+        for a in range(points.shape[1]):
+            out[j, a] = points[r, a]
+
+    return morton, gather
+
+
+@wp.kernel(enable_backward=False)
+def interleave(ids: wp.array(dtype=wp.int32), chunk: int, step: wp.int64, full: int,
+               out: wp.array(dtype=wp.int32)):
+    """Storage slot s takes sorted slot r(s): the s // chunk-th of the ``full`` whole chunks of
+    storage holds sorted chunk (s // chunk) step mod full (step coprime to full); the rest stays."""
+    s = wp.tid()
+    r = s
+    if s < full * chunk:
+        c = wp.int64(s / chunk)
+        r = int((c * step) % wp.int64(full)) * chunk + s % chunk
+    out[s] = ids[r]
+
+
 PROJECT = {}
 RENDER = {}
-for _kind in KINDS:
-    for _dt in (wp.float32, wp.float64):
+MORTON = {}
+GATHER = {}
+for _dt in (wp.float32, wp.float64):
+    for _kind in KINDS:
         PROJECT[_kind, _dt], RENDER[_kind, _dt] = _make(_kind, _dt)
+    MORTON[_dt], GATHER[_dt] = _make_sorting(_dt)
 
 
 @wp.kernel(enable_backward=False)

@@ -34,6 +34,10 @@ def assert_matches_reference(points, camera, width, height, device, **kw):
     # even where ambiguous, every kernel entry names a real point at that point's depth
     idx = got.index[got.index >= 0]
     assert idx.max(initial=-1) < len(points)
+    # the spatially sorted cloud gives the same buffers bit for bit
+    prepared = ck.prepare_points(points, dim=camera.world_dim, device=device)
+    again = ck.render_points(prepared, camera, width, height, device=device, **kw)
+    assert again.index.tobytes() == got.index.tobytes() and again.depth.tobytes() == got.depth.tobytes()
     return got, want, amb
 
 
@@ -140,12 +144,15 @@ def test_no_write_outside_the_buffers(device):
             keys.fill_(int(np.iinfo(np.int64).max))
             cams = wp.empty(0, dtype=kc.pinhole.Params, device=device)
             pts = wp.array(X, dtype=wp.float64, device=device)
-            wp.launch(kp.RENDER["pinhole", wp.float64], dim=len(X),
-                      inputs=[pts, kc.pinhole.params(cam), cams, W, H, k, radius, -np.inf, np.inf,
-                              0, keys], device=device)
-            b = big.numpy()
-            assert (b[:pad] == 12345).all() and (b[pad + n_slots:] == 12345).all()
-            assert (b[pad:pad + n_slots] != 12345).all()
+            for order in (np.zeros(0, np.int32), np.arange(len(X), dtype=np.int32)[::-1]):
+                keys.fill_(int(np.iinfo(np.int64).max))
+                wp.launch(kp.RENDER["pinhole", wp.float64], dim=len(X),
+                          inputs=[pts, wp.array(order, dtype=wp.int32, device=device),
+                                  kc.pinhole.params(cam), cams, W, H, k, radius, -np.inf, np.inf,
+                                  0, keys], device=device)
+                b = big.numpy()
+                assert (b[:pad] == 12345).all() and (b[pad + n_slots:] == 12345).all()
+                assert (b[pad:pad + n_slots] != 12345).all()
 
 
 @pytest.mark.parametrize("device", DEVICES)
@@ -291,6 +298,97 @@ def test_devices_agree_bit_for_bit():
                 b = ck.render_points(X, cam, 96, h, device=dev, **kw)
                 np.testing.assert_array_equal(b.index, first.index, err_msg=f"{name} {dev}")
                 np.testing.assert_array_equal(b.depth.view(np.uint32), first.depth.view(np.uint32))
+                dp = ck.prepare_points(X, dim=cam.world_dim, device=dev)
+                c = ck.render_points(dp, cam, 96, h, **kw)
+                assert c.index.tobytes() == first.index.tobytes(), f"{name} {dev} prepared"
+                assert c.depth.tobytes() == first.depth.tobytes()
+
+
+@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("model", ["Pinhole", "AffineCamera", "LinearPushbroom", "LineCamera"])
+def test_prepared_points_give_the_array_results(model, device, monkeypatch):
+    """A DevicePoints (points sorted by Morton code, original indices kept) renders and projects
+    exactly as its array: batches, chunks, k, radius, ties, non-finite points (in plain Morton
+    order here; the GPU's interleaved chunks are the next test's)."""
+    monkeypatch.setitem(ck.points.INTERLEAVE, "cuda", 0)
+    cam = ck.scenes.default_cameras(32, 24)[model]
+    dim = cam.world_dim
+    X = ck.scenes.default_points_2d(4000) if dim == 2 else ck.scenes.default_points(20000)
+    X = np.vstack([X, X[:700]])  # exact ties between far-apart indices
+    X[5] = np.nan
+    X[9, 0] = np.inf
+    h = None if dim == 2 else 24
+    dp = ck.prepare_points(X.astype(np.float32), dim=dim, device=device)
+    assert isinstance(dp, ck.DevicePoints) and dp.n == len(X) and dp.points.dtype == wp.float32
+    order = dp.order.numpy()
+    assert sorted(order.tolist()) == list(range(len(X)))  # a permutation
+    assert set(order[-2:].tolist()) == {5, 9}  # non-finite points last
+    np.testing.assert_array_equal(dp.points.numpy(), X.astype(np.float32)[order])
+    assert (np.diff(order) != 1).mean() > 0.5  # really reordered
+    X32 = X.astype(np.float32)
+    other = type(cam)(cam.matrix()) if hasattr(cam, "P") else cam
+    for kw in ({}, {"k": 5, "radius": 1.2}, {"near": 0.5, "far": 3.0}):
+        want = ck.render_points(X32, cam, 32, h, device=device, **kw)
+        for chunk in (None, 3001):
+            got = ck.render_points(dp, cam, 32, h, chunk_size=chunk, **kw)
+            assert got.index.tobytes() == want.index.tobytes()
+            assert got.depth.tobytes() == want.depth.tobytes()
+        batch = ck.render_points(dp, [cam, other], 32, h, **kw)
+        assert batch.index.tobytes() == ck.render_points(X32, [cam, other], 32, h, device=device,
+                                                         **kw).index.tobytes()
+    a = ck.project_points(dp, [cam, other], near=0.0, far=5.0)
+    b = ck.project_points(X32, [cam, other], device=device, near=0.0, far=5.0)
+    for f in ("uv", "depth", "valid"):
+        assert getattr(a, f).tobytes() == getattr(b, f).tobytes()
+    empty = ck.prepare_points(np.zeros((0, dim)), dim=dim, device=device)
+    assert empty.n == 0 and (ck.render_points(empty, cam, 32, h).index == -1).all()
+    assert ck.project_points(empty, cam).depth.shape == (0,)
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_prepared_points_in_interleaved_chunks(device, monkeypatch):
+    """The GPU's storage order (Morton chunks spread out) forced here on every device: the stored
+    order is the plain Morton order with whole chunks permuted, and the buffers are unchanged."""
+    cam = ck.scenes.default_cameras(40, 30)["Pinhole"]
+    X = ck.scenes.default_points(9000)
+    plain = {}
+    for chunk in (0, 64, 1000):
+        for kind in ("cpu", "cuda"):
+            monkeypatch.setitem(ck.points.INTERLEAVE, kind, chunk)
+        dp = ck.prepare_points(X, device=device)
+        plain.setdefault("order", dp.order.numpy())
+        order = dp.order.numpy()
+        if chunk:
+            full = len(X) // chunk
+            blocks = order[:full * chunk].reshape(full, chunk)
+            want = plain["order"][:full * chunk].reshape(full, chunk)
+            starts = [np.flatnonzero(want[:, 0] == b[0])[0] for b in blocks]
+            assert sorted(starts) == list(range(full)) and starts != sorted(starts)
+            np.testing.assert_array_equal(want[starts], blocks)
+            np.testing.assert_array_equal(order[full * chunk:], plain["order"][full * chunk:])
+        for kw in ({}, {"k": 3, "radius": 1.0}):
+            got = ck.render_points(dp, cam, 40, 30, **kw)
+            want_b = ck.render_points(X, cam, 40, 30, device=device, **kw)
+            assert got.index.tobytes() == want_b.index.tobytes()
+            assert got.depth.tobytes() == want_b.depth.tobytes()
+
+
+def test_prepared_points_bad_arguments():
+    pin = ck.Pinhole.from_intrinsics(f=1)
+    with pytest.raises(ValueError, match=r"points must have shape \(N, 3\)"):
+        ck.prepare_points(np.zeros((4, 2)))
+    with pytest.raises(ValueError, match="dim must be 2 or 3"):
+        ck.prepare_points(np.zeros((4, 3)), dim=4)
+    dp = ck.prepare_points(np.zeros((4, 3)), device=DEVICES[0])
+    with pytest.raises(TypeError, match="already a DevicePoints"):
+        ck.prepare_points(dp)
+    with pytest.raises(ValueError, match="needs 2D points"):
+        ck.render_points(dp, ck.scenes.default_cameras(4, 4)["LineCamera"], 4, None)
+    with pytest.raises(ValueError, match="device must be a Warp device"):
+        ck.render_points(dp, pin, 4, 4, device="tpu:3")
+    for dev in DEVICES[1:]:  # a GPU machine: the cloud lives on DEVICES[0]
+        with pytest.raises(ValueError, match="differs from the DevicePoints"):
+            ck.render_points(dp, pin, 4, 4, device=dev)
 
 
 @pytest.mark.parametrize("bad, exc, match", [
