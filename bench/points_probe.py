@@ -16,6 +16,14 @@ Kernels (all 1D over the points, pinhole, keys in one int64 buffer, no resolve u
              per 16 x 8 tile the largest depth word, each block of ``key32_shared`` loads these
              64 KB of bounds into shared memory and drops a point above its tile's bound before
              it reads the key buffer (the library's rounds, since removed, kept them in global memory)
+With --sorted, the cloud also goes through ``prepare_points`` in plain Morton order and in
+interleaved chunks (--interleave), and on each storage order:
+  key64_order   key64 with the key's index read from the order array (what a sorted cloud needs)
+  key64_packed  key64 on (x, y, z, index bits) records, one 16-byte load a point
+  lib_draw      key64's projection, then the library's ``draw``
+  lib_image     the library's pinhole ``image``, then key64's key logic
+  the library's render kernel compiled at each register cap of --caps, and ``render_points``
+On a GPU each case also reports the GPU time of its kernels (``kernels_ms``).
 Results are printed (median of --repeats); --json writes them. Not a test.
 """
 
@@ -102,12 +110,9 @@ def key32(p: wp.array2d(dtype=wp.float32), M: wp.mat44f, f: wp.vec4f, w: int, h:
                 wp.atomic_min(keys, pix, k)
 
 
-@wp.kernel(enable_backward=False)
-def key64(p: wp.array2d(dtype=wp.float32), M: wp.mat44d, f: wp.vec4d, w: int, h: int,
-          keys: wp.array(dtype=wp.int64)):
-    """float64 projection, early depth test, atomic_min."""
-    i = wp.tid()
-    c = M * wp.vec4d(wp.float64(p[i, 0]), wp.float64(p[i, 1]), wp.float64(p[i, 2]), wp.float64(1.0))
+@wp.func
+def key64_at(c: wp.vec4d, f: wp.vec4d, w: int, h: int, index: int, keys: wp.array(dtype=wp.int64)):
+    """Camera point c: float64 pinhole projection, early depth test, atomic_min of (z, index)."""
     z = c[2]
     if z > wp.float64(0.0):
         iz = wp.float64(1.0) / z
@@ -115,9 +120,93 @@ def key64(p: wp.array2d(dtype=wp.float32), M: wp.mat44d, f: wp.vec4d, w: int, h:
         v = f[1] * (c[1] * iz) + f[3]
         if u >= wp.float64(0.0) and u < wp.float64(w) and v >= wp.float64(0.0) and v < wp.float64(h):
             pix = int(v) * w + int(u)
-            k = key_of(wp.float32(z), i)
+            k = key_of(wp.float32(z), index)
             if k < keys[pix]:
                 wp.atomic_min(keys, pix, k)
+
+
+@wp.kernel(enable_backward=False)
+def key64(p: wp.array2d(dtype=wp.float32), M: wp.mat44d, f: wp.vec4d, w: int, h: int,
+          keys: wp.array(dtype=wp.int64)):
+    """float64 projection, early depth test, atomic_min."""
+    i = wp.tid()
+    c = M * wp.vec4d(wp.float64(p[i, 0]), wp.float64(p[i, 1]), wp.float64(p[i, 2]), wp.float64(1.0))
+    key64_at(c, f, w, h, i, keys)
+
+
+from camkernels.kernels import points as _kpl  # noqa: E402
+from camkernels.kernels.cameras import pinhole as _kph  # noqa: E402
+
+
+@wp.kernel(enable_backward=False)
+def lib_draw(p: wp.array2d(dtype=wp.float32), order: wp.array(dtype=wp.int32), M: wp.mat44d,
+             f: wp.vec4d, w: int, h: int, k: int, radius: wp.float64, near: wp.float64,
+             far: wp.float64, keys: wp.array(dtype=wp.int64)):
+    """key64_order's projection, then the library's ``draw`` (checks, key, k-insert, disk)."""
+    i = wp.tid()
+    c = M * wp.vec4d(wp.float64(p[i, 0]), wp.float64(p[i, 1]), wp.float64(p[i, 2]), wp.float64(1.0))
+    z = c[2]
+    u = wp.float64(wp.nan)
+    v = wp.float64(wp.nan)
+    if z > wp.float64(0.0):
+        iz = wp.float64(1.0) / z
+        u = f[0] * (c[0] * iz) + f[2]
+        v = f[1] * (c[1] * iz) + f[3]
+    _kpl.draw(u, v, z, 0, order[i], w, h, k, radius, near, far, keys)
+
+
+@wp.kernel(enable_backward=False)
+def lib_image(p: wp.array2d(dtype=wp.float32), order: wp.array(dtype=wp.int32), cam: _kph.Params,
+              w: int, h: int, keys: wp.array(dtype=wp.int64)):
+    """The library's pinhole ``img_from_cam(cam_from_world(.))``, then key64_order's key logic."""
+    i = wp.tid()
+    r = _kph.img_from_cam(cam, _kph.cam_from_world(cam, wp.vec4d(
+        wp.float64(p[i, 0]), wp.float64(p[i, 1]), wp.float64(p[i, 2]), wp.float64(1.0))))
+    u = r[0]
+    v = r[1]
+    if u >= wp.float64(0.0) and u < wp.float64(w) and v >= wp.float64(0.0) and v < wp.float64(h):
+        pix = int(v) * w + int(u)
+        kk = key_of(wp.float32(r[2]), order[i])
+        if kk < keys[pix]:
+            wp.atomic_min(keys, pix, kk)
+
+
+RENDER_CAPS: dict = {}
+
+
+def render_cap(cap: int):
+    """The library's pinhole float32 render kernel compiled with at most ``cap`` registers."""
+    from camkernels.kernels import points as kp
+
+    if cap not in RENDER_CAPS:
+        RENDER_CAPS[cap] = kp._make("pinhole", wp.float32, module=f"points_probe_render_cap{cap}",
+                                    cuda_max_registers=cap)[1]
+    return RENDER_CAPS[cap]
+
+
+@wp.kernel(enable_backward=False)
+def key64_order(p: wp.array2d(dtype=wp.float32), order: wp.array(dtype=wp.int32), M: wp.mat44d,
+                f: wp.vec4d, w: int, h: int, keys: wp.array(dtype=wp.int64)):
+    """key64 with the key's index read from an order array (a sorted cloud's original index)."""
+    i = wp.tid()
+    c = M * wp.vec4d(wp.float64(p[i, 0]), wp.float64(p[i, 1]), wp.float64(p[i, 2]), wp.float64(1.0))
+    key64_at(c, f, w, h, order[i], keys)
+
+
+@wp.kernel(enable_backward=False)
+def key64_packed(p: wp.array(dtype=wp.vec4f), M: wp.mat44d, f: wp.vec4d, w: int, h: int,
+                 keys: wp.array(dtype=wp.int64)):
+    """key64 on records (x, y, z, index bits) read in one 16-byte load."""
+    q = p[wp.tid()]
+    c = M * wp.vec4d(wp.float64(q[0]), wp.float64(q[1]), wp.float64(q[2]), wp.float64(1.0))
+    key64_at(c, f, w, h, wp.cast(q[3], wp.int32), keys)
+
+
+@wp.kernel(enable_backward=False)
+def pack(p: wp.array2d(dtype=wp.float32), order: wp.array(dtype=wp.int32), out: wp.array(dtype=wp.vec4f)):
+    """Record i: (x, y, z, the bits of order[i])."""
+    i = wp.tid()
+    out[i] = wp.vec4f(p[i, 0], p[i, 1], p[i, 2], wp.cast(order[i], wp.float32))
 
 
 @wp.kernel(enable_backward=False)
@@ -146,17 +235,7 @@ def key64_pre(p: wp.array2d(dtype=wp.float32), M: wp.mat44d, f: wp.vec4d, M32: w
                 dcur = wp.cast(wp.int32(cur >> wp.int64(32)), wp.float32)
                 if z32 * wp.float32(0.9999) > dcur:
                     return
-    c = M * wp.vec4d(wp.float64(x), wp.float64(y), wp.float64(zz), wp.float64(1.0))
-    z = c[2]
-    if z > wp.float64(0.0):
-        iz = wp.float64(1.0) / z
-        u = f[0] * (c[0] * iz) + f[2]
-        v = f[1] * (c[1] * iz) + f[3]
-        if u >= wp.float64(0.0) and u < wp.float64(w) and v >= wp.float64(0.0) and v < wp.float64(h):
-            pix = int(v) * w + int(u)
-            k = key_of(wp.float32(z), i)
-            if k < keys[pix]:
-                wp.atomic_min(keys, pix, k)
+    key64_at(M * wp.vec4d(wp.float64(x), wp.float64(y), wp.float64(zz), wp.float64(1.0)), f, w, h, i, keys)
 
 
 @wp.func
@@ -278,6 +357,8 @@ def main(argv=None) -> int:
                     help="also the cloud in prepare_points' Morton order (the minimal kernel and the library)")
     ap.add_argument("--interleave", default="32,256,2048",
                     help="with --sorted: the interleaved chunk sizes to try besides plain Morton order")
+    ap.add_argument("--caps", default="",
+                    help="with --sorted: register caps of the library's render kernel to try (e.g. 32,40,48)")
     ap.add_argument("--only", help="run only the cases whose names contain one of these |-separated parts")
     ap.add_argument("--json")
     a = ap.parse_args(argv)
@@ -328,6 +409,14 @@ def main(argv=None) -> int:
          lambda: ck.render_points(Xd, cam, W, H, device=dev, as_numpy=False)),
     ]
     if a.sorted:
+        cam0 = ck.points.kernel_params(cam)
+        no_cams = ck.points._camera_array((), dev, cam.kind)
+        for cap in [int(c) for c in a.caps.split(",") if c]:
+            cases.append((f"fill keys + the library's render kernel at {cap} registers (random order)",
+                          with_fill(lambda cap=cap: wp.launch(
+                              render_cap(cap), dim=a.n,
+                              inputs=[Xd, ck.points._no_order(dev), cam0, no_cams, W, H, 1, 0.0, -np.inf,
+                                      np.inf, 0, keys], device=dev))))
         saved = dict(ck.points.INTERLEAVE)
         for chunk in [0] + [int(c) for c in a.interleave.split(",") if c]:
             ck.points.INTERLEAVE.update(cpu=chunk, cuda=chunk)
@@ -337,9 +426,36 @@ def main(argv=None) -> int:
                 (f"fill keys + key32 on the sorted xyz ({what})",
                  with_fill(lambda p=dp.points: wp.launch(key32, dim=a.n, inputs=[p, M32, f32, W, H, keys],
                                                          device=dev))),
+                (f"fill keys + key64 on the sorted xyz ({what})",
+                 with_fill(lambda p=dp.points: wp.launch(key64, dim=a.n, inputs=[p, M64, f64, W, H, keys],
+                                                         device=dev))),
+                (f"fill keys + key64 on the sorted xyz, index from the order array ({what})",
+                 with_fill(lambda p=dp.points, o=dp.order: wp.launch(
+                     key64_order, dim=a.n, inputs=[p, o, M64, f64, W, H, keys], device=dev))),
+            ]
+            cases += [
+                (f"fill keys + key64_order's projection, the library's draw() ({what})",
+                 with_fill(lambda d=dp: wp.launch(lib_draw, dim=a.n, inputs=[
+                     d.points, d.order, M64, f64, W, H, 1, 0.0, -np.inf, np.inf, keys], device=dev))),
+                (f"fill keys + the library's pinhole image(), key64_order's key ({what})",
+                 with_fill(lambda d=dp: wp.launch(lib_image, dim=a.n, inputs=[
+                     d.points, d.order, cam0, W, H, keys], device=dev))),
+            ]
+            packed = wp.empty(a.n, dtype=wp.vec4f, device=dev)
+            wp.launch(pack, dim=a.n, inputs=[dp.points, dp.order, packed], device=dev)
+            cases += [
+                (f"fill keys + key64 on packed (x, y, z, index) records ({what})",
+                 with_fill(lambda p=packed: wp.launch(key64_packed, dim=a.n, inputs=[p, M64, f64, W, H, keys],
+                                                      device=dev))),
                 (f"camkernels render_points(prepare_points(xyz)) ({what})",
                  lambda d=dp: ck.render_points(d, cam, W, H, as_numpy=False)),
             ]
+            for cap in [int(c) for c in a.caps.split(",") if c]:
+                kern = render_cap(cap)
+                cases.append((f"fill keys + the library's render kernel at {cap} registers ({what})",
+                              with_fill(lambda d=dp, kern=kern: wp.launch(
+                                  kern, dim=a.n, inputs=[d.points, d.order, cam0, no_cams, W, H, 1, 0.0,
+                                                         -np.inf, np.inf, 0, keys], device=dev))))
             if chunk == 0:
                 cases.append(("camkernels render_points, sorted xyz as an array (no order array)",
                               lambda p=dp.points: ck.render_points(p, cam, W, H, device=dev, as_numpy=False)))
@@ -376,7 +492,16 @@ def main(argv=None) -> int:
                           rounds(blocks)))
     for name, fn in cases:
         t = timed(fn, a.repeats, a.warmup, sync)
-        report(rows, name, a.n, t)
+        extra = {}
+        if dev.startswith("cuda"):  # the GPU time of the call's kernels (fill included), apart from host work
+            ks = []
+            for _ in range(a.repeats):
+                with wp.ScopedTimer("k", cuda_filter=wp.TIMING_ALL, synchronize=True,
+                                    print=False) as st:
+                    fn()
+                ks.append(sum(r.elapsed for r in st.timing_results))
+            extra["kernels_ms"] = round(float(np.median(ks)), 4)
+        report(rows, name, a.n, t, **extra)
     tmp = wp.empty_like(Xd)
     t = timed(lambda: wp.copy(tmp, Xd), a.repeats, a.warmup, sync)
     report(rows, "device copy of the xyz (floor)", a.n, t)

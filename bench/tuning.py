@@ -6,6 +6,7 @@ bench/raycast_filter.py (exact, bit-identical to the library) and Warp's own flo
 
     python bench/tuning.py raycast --device cuda:0 --faces 1000000 --width 1920 --height 1080
     python bench/tuning.py curvecast ...   (the para-perspective curve caster's variants)
+    python bench/tuning.py leaves ...      (the library's caster on BVHs of 1 to 8 faces a leaf)
 
 Each configuration renders bench/mesh.py's height field and is checked bit for bit against the
 library; printed: the median GPU time of the caster's kernel (Warp's CUDA activity timer) and the
@@ -116,6 +117,32 @@ def gpu_ms(fn, repeats: int, sync) -> tuple[float, float, dict]:
             {k: statistics.median(v) for k, v in per.items()})
 
 
+def caster_setup(a, dev: str, dm, cam):
+    """What ``camkernels.mesh._raycast`` passes the library's caster for one camera: (the launch
+    arguments after rows and items, as a function of the BVH id), ray parameters, tiles, launch
+    size, output buffers, and the library's own render to compare against."""
+    import warp as wp
+
+    import camkernels as ck
+
+    args = ck._render_args.render_args(cam, a.width, a.height)
+    span = wp.array([ck.mesh._depth_span(cam, dm.bounds, args.near, args.far)], dtype=wp.float64, device=dev)
+    _, params = ck.mesh._ray_params([cam], dev)
+    box = ck.mesh._ray_box(dm)
+    tiles, total = ck.mesh._ray_tiles(1, a.width, a.height)
+    lo, hi = cam.depth_domain
+    n = a.width * a.height
+    out = (wp.empty(n, dtype=wp.float32, device=dev), wp.empty(n, dtype=wp.int64, device=dev),
+           wp.empty((n, 3), dtype=wp.float32, device=dev))
+    want = ck.render_mesh(dm, None, cam, a.width, a.height, method="raycast")
+
+    def common_from(bvh_id):
+        return [wp.uint64(bvh_id), params, span, box[0], box[1], a.width, a.height, args.near,
+                args.far, lo, hi, 0, tiles, 0, *out]
+
+    return common_from, params, tiles, total, out, want
+
+
 def tune_raycast(a, dev, sync, rows) -> None:
     import camkernels as ck
     from camkernels.kernels import mesh as km
@@ -170,23 +197,13 @@ def tune_raycast(a, dev, sync, rows) -> None:
     P = dm.vertices[dm.faces[dm.valid_faces]]
     packed = dm.rows()
     tris32 = wp.array(rf.packed_triangles(P), dtype=wp.float32, device=dev)
-    args = ck._render_args.render_args(cam, a.width, a.height)
-    span = wp.array([ck.mesh._depth_span(cam, dm.bounds, args.near, args.far)], dtype=wp.float64, device=dev)
-    _, params = ck.mesh._ray_params([cam], dev)
-    box = ck.mesh._ray_box(dm)
-    tiles, total = ck.mesh._ray_tiles(1, a.width, a.height)
-    lo, hi = cam.depth_domain
-    n = a.width * a.height
-    out = (wp.empty(n, dtype=wp.float32, device=dev), wp.empty(n, dtype=wp.int64, device=dev),
-           wp.empty((n, 3), dtype=wp.float32, device=dev))
-    want = ck.render_mesh(dm, None, cam, a.width, a.height, method="raycast")
+    common_from, params, tiles, total, out, want = caster_setup(a, dev, dm, cam)
     wmesh = None
     for key, kern in variants.items():
         if not isinstance(key[0], str):
             continue
         block = {"block_dim": key[-1] if key[0] == "bare" else key[2]} if dev.startswith("cuda") else {}
-        common = [wp.uint64(bvh.id), params, span, box[0], box[1], a.width, a.height, args.near,
-                  args.far, lo, hi, 0, tiles, 0, *out]
+        common = common_from(bvh.id)
         if key[0] == "library":
             inputs = [packed, items] + common
         elif key[0] == "filtered":
@@ -207,6 +224,40 @@ def tune_raycast(a, dev, sync, rows) -> None:
                      "faces_differing": int((f != want.face).sum())})
         print(f"{key}: kernel {total_ms:.3f} ms  wall {wall:.3f} ms  identical={same} "
               f"(faces differing: {int((f != want.face).sum())})", flush=True)
+
+
+def tune_leaves(a, dev, sync, rows) -> None:
+    """The library's caster on BVHs with 1, 2, 4 and 8 faces a leaf (Warp's ``leaf_size``): a
+    shallower tree means fewer dependent node loads a ray, larger leaves more candidates."""
+    import warp as wp
+
+    import camkernels as ck
+    from camkernels.kernels import mesh as km
+    from mesh import camera, height_field
+
+    V, F = height_field(a.faces)
+    cam = camera(a.width, a.height)
+    dm = ck.prepare_mesh(V, F, device=dev, bvh="sah")
+    lo, hi = dm.boxes()
+    common_from, _, tiles, total, out, want = caster_setup(a, dev, dm, cam)
+    _, items = dm.bvh()
+    block = {"block_dim": km.RAYCAST_BLOCK_DIM} if dev.startswith("cuda") else {}
+    for leaf in (1, 2, 4, 8):
+        t = time.perf_counter()
+        bvh = wp.Bvh(wp.array(lo, dtype=wp.vec3f, device=dev), wp.array(hi, dtype=wp.vec3f, device=dev),
+                     constructor="sah", leaf_size=leaf)
+        sync()
+        build = 1e3 * (time.perf_counter() - t)
+        inputs = [dm.rows(), items] + common_from(bvh.id)
+        fn = lambda: wp.launch(km.RAYCAST["stage"], dim=total, device=dev, inputs=inputs, **block)  # noqa: E731,B023
+        wall, total_ms, _ = gpu_ms(fn, a.repeats, sync)
+        fn()
+        same = (out[1].numpy().tobytes() == want.face.tobytes() and out[0].numpy().tobytes() == want.depth.tobytes()
+                and out[2].numpy().tobytes() == want.bary.tobytes())
+        rows.append({"leaf_size": leaf, "build_ms": build, "raycast_ms": total_ms, "wall_ms": wall,
+                     "identical": same})
+        print(f"leaf_size {leaf}: build {build:.0f} ms  kernel {total_ms:.3f} ms  wall {wall:.3f} ms  "
+              f"identical={same}", flush=True)
 
 
 #: Para-perspective curve caster variants: (registers cap or None, block_dim, thread tiles or None).
@@ -273,7 +324,7 @@ def tune_curvecast(a, dev, sync, rows) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("what", choices=["raycast", "curvecast"])
+    ap.add_argument("what", choices=["raycast", "curvecast", "leaves"])
     ap.add_argument("--device", default="cuda:0")
     ap.add_argument("--faces", type=int, default=1_000_000)
     ap.add_argument("--width", type=int, default=1920)
@@ -297,7 +348,7 @@ def main(argv=None) -> int:
         wp.synchronize_device(dev)
 
     rows: list[dict] = []
-    (tune_raycast if a.what == "raycast" else tune_curvecast)(a, dev, sync, rows)
+    {"raycast": tune_raycast, "curvecast": tune_curvecast, "leaves": tune_leaves}[a.what](a, dev, sync, rows)
     if a.json:
         with open(a.json, "w") as f:
             json.dump({"info": info, "rows": rows}, f, indent=1, default=str)

@@ -325,7 +325,8 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
                 b.fill_(int(np.iinfo(np.int64).max))
         if len(parts) > 1 and args.k > 1 and spare is None:
             spare = wp.empty_like(keys)
-        kern = kp.RENDER[args.cameras[0].kind, arr.dtype]
+        simple = args.k == 1 and args.radius == 0.0
+        kern = (kp.RENDER1 if simple else kp.RENDER)[args.cameras[0].kind, arr.dtype]
         perm = order[start:stop] if order is not None else _no_order(dev)
         _cpu.run([partial(wp.launch, kern, dim=b - a,
                           inputs=[arr, perm, cam0, cams, args.width, args.height, args.k,

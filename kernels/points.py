@@ -40,27 +40,47 @@ def insert(keys: wp.array(dtype=wp.int64), base: int, k: int, key: wp.int64):
 
 
 @wp.func
+def point_key(d: wp.float64, i: int, near: wp.float64, far: wp.float64) -> wp.int64:
+    """Point i's key at depth d; EMPTY when d is outside [near, far] (NaN too) or beyond float32."""
+    if not (d >= near and d <= far):
+        return EMPTY
+    d32 = wp.float32(d)
+    if not finite32(d32):
+        return EMPTY
+    if d32 == wp.float32(0.0):
+        d32 = wp.float32(0.0)  # -0.0 counts as +0.0
+    return depth_key(d32, i)
+
+
+@wp.func
 def draw(u: wp.float64, v: wp.float64, d: wp.float64, ci: int, i: int, width: int, height: int,
          k: int, radius: wp.float64, near: wp.float64, far: wp.float64,
          keys: wp.array(dtype=wp.int64)):
-    """Insert point i's key (projection u, v, depth d, camera ci) into the pixels it covers."""
-    if not (finite(u) and finite(v) and finite(d)):
+    """Insert point i's key (projection u, v, depth d, camera ci) into the pixels it covers;
+    nothing for a non-finite u, v or d (each test below is false for NaN and rejects infinities;
+    the FP64 units are the limit of a render of a spatially sorted cloud, so none is repeated)."""
+    key = point_key(d, i, near, far)
+    if key == EMPTY:
         return
-    if d < near or d > far:
-        return
-    d32 = wp.float32(d)
-    if not finite32(d32):
-        return
-    if d32 == wp.float32(0.0):
-        d32 = wp.float32(0.0)  # -0.0 counts as +0.0
-    key = depth_key(d32, i)
     base = ci * height * width
     if radius == ZERO:
         if u >= ZERO and u < wp.float64(width) and v >= ZERO and v < wp.float64(height):
             # truncation is floor here, u and v being in [0, size)
             insert(keys, (base + int(v) * width + int(u)) * k, k, key)
         return
-    disk(u, v, key, base, width, height, k, radius, keys)
+    if finite(u) and finite(v):
+        disk(u, v, key, base, width, height, k, radius, keys)
+
+
+@wp.func
+def draw1(u: wp.float64, v: wp.float64, d: wp.float64, ci: int, i: int, width: int, height: int,
+          near: wp.float64, far: wp.float64, keys: wp.array(dtype=wp.int64)):
+    """``draw`` for k = 1 and radius 0: the pixel containing (u, v) keeps the smaller key."""
+    if u >= ZERO and u < wp.float64(width) and v >= ZERO and v < wp.float64(height):
+        key = point_key(d, i, near, far)
+        p = (ci * height + int(v)) * width + int(u)
+        if key < keys[p]:  # EMPTY never is
+            wp.atomic_min(keys, p, key)
 
 
 @wp.func
@@ -99,7 +119,7 @@ def _point_loader(dtype, dim):
     return load
 
 
-def _make(kind: str, dtype):
+def _make(kind: str, dtype, simple: bool = False, **render_options):
     mod = KINDS[kind]
     Params, cam_from_world, img_from_cam = mod.Params, mod.cam_from_world, mod.img_from_cam
     load = _point_loader(dtype, WORLD_DIM[kind])
@@ -127,14 +147,14 @@ def _make(kind: str, dtype):
         depth[ci, o] = r[2]
         valid[ci, o] = finite(r[0]) and finite(r[1]) and finite(r[2]) and r[2] >= near and r[2] <= far
 
-    @wp.kernel(enable_backward=False)
+    @wp.kernel(enable_backward=False, **render_options)
     def render(points: wp.array2d(dtype=dtype), order: wp.array(dtype=wp.int32), cam0: Params,
                cams: wp.array(dtype=Params), width: int, height: int, k: int,
                radius: wp.float64, near: wp.float64, far: wp.float64, t0: int,
                keys: wp.array(dtype=wp.int64)):
         """Insert every drawable point's key into the pixels it covers; thread t (from t0) is
         point t % N of camera t // N (a single camera comes by value, ``cams`` then empty); the
-        key holds order[i] for a spatially sorted cloud, else i."""
+        key holds order[i] for a spatially sorted cloud, else i (``simple``: k = 1, radius 0)."""
         t = wp.tid() + t0
         ci = int(0)
         i = t
@@ -148,7 +168,10 @@ def _make(kind: str, dtype):
         j = i
         if order.shape[0] > 0:
             j = order[i]
-        draw(r[0], r[1], r[2], ci, j, width, height, k, radius, near, far, keys)
+        if wp.static(simple):
+            draw1(r[0], r[1], r[2], ci, j, width, height, near, far, keys)
+        else:
+            draw(r[0], r[1], r[2], ci, j, width, height, k, radius, near, far, keys)
 
     return project, render
 
@@ -222,13 +245,24 @@ def interleave(ids: wp.array(dtype=wp.int32), chunk: int, step: wp.int64, full: 
     out[s] = ids[r]
 
 
+#: Register cap of the render kernels on CUDA: uncapped they take 46-54 registers, which leaves
+#: 62.5% occupancy; at 40 none spill (H100, 10^8 points into 1920 x 1080, pinhole, kernel with
+#: the key fill: 1.28 ms uncapped in a module of its own, 1.04 ms at 40, 1.27 ms at 32 with
+#: spills; bench/points_probe.py --caps).
+RENDER_MAX_REGISTERS = 40
 PROJECT = {}
 RENDER = {}
+#: The render kernels specialised for k = 1 and radius 0 (the common case), same arguments,
+#: without ``draw``'s k-buffer and disk code.
+RENDER1 = {}
 MORTON = {}
 GATHER = {}
 for _dt in (wp.float32, wp.float64):
     for _kind in KINDS:
-        PROJECT[_kind, _dt], RENDER[_kind, _dt] = _make(_kind, _dt)
+        PROJECT[_kind, _dt], RENDER[_kind, _dt] = _make(_kind, _dt,
+                                                        cuda_max_registers=RENDER_MAX_REGISTERS)
+        RENDER1[_kind, _dt] = _make(_kind, _dt, simple=True,
+                                    cuda_max_registers=RENDER_MAX_REGISTERS)[1]
     MORTON[_dt], GATHER[_dt] = _make_sorting(_dt)
 
 

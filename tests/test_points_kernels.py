@@ -3,6 +3,7 @@ available device: index buffers equal except where the reference marks a pixel a
 equal bit for bit there."""
 
 import importlib.util
+import itertools
 
 import numpy as np
 import pytest
@@ -144,9 +145,11 @@ def test_no_write_outside_the_buffers(device):
             keys.fill_(int(np.iinfo(np.int64).max))
             cams = wp.empty(0, dtype=kc.pinhole.Params, device=device)
             pts = wp.array(X, dtype=wp.float64, device=device)
-            for order in (np.zeros(0, np.int32), np.arange(len(X), dtype=np.int32)[::-1]):
+            kernels = [kp.RENDER] + ([kp.RENDER1] if k == 1 and radius == 0.0 else [])
+            for order, kern in itertools.product((np.zeros(0, np.int32),
+                                                  np.arange(len(X), dtype=np.int32)[::-1]), kernels):
                 keys.fill_(int(np.iinfo(np.int64).max))
-                wp.launch(kp.RENDER["pinhole", wp.float64], dim=len(X),
+                wp.launch(kern["pinhole", wp.float64], dim=len(X),
                           inputs=[pts, wp.array(order, dtype=wp.int32, device=device),
                                   kc.pinhole.params(cam), cams, W, H, k, radius, -np.inf, np.inf,
                                   0, keys], device=device)
