@@ -71,7 +71,7 @@ class DevicePoints:
     The points are sorted by the Morton code of a 2^bits grid cell (10 bits an axis in 3D, 15 in
     2D; the grid spans the 0.1 and 99.9 percentiles of each coordinate over a sample of
     ``GRID_SAMPLE`` points, coordinates outside fall in the border cells, non-finite points
-    last; on a GPU stored in interleaved chunks, see ``INTERLEAVE``). Neighbouring threads then
+    last; on a GPU stored in interleaved chunks, see ``INTERLEAVE``, which move them too). Neighbouring threads then
     project to neighbouring pixels through any camera, so the key buffer's early depth tests and
     atomics hit the caches instead of one random memory sector each. Each stored point keeps its original index, which is what keys, ties and
     outputs use: ``render_points`` and ``project_points`` give exactly the results of the
@@ -116,8 +116,8 @@ class DevicePoints:
                                                         full, codes], device=dev)
                 ids = codes  # the sort keys are spent; their first n slots now hold the order
             _gather(arr, ids, out, n, dev)
-        self.points = out
-        self.order = wp.clone(ids[:n]) if n else wp.empty(0, dtype=wp.int32, device=dev)
+        self._points = out
+        self._order = wp.clone(ids[:n]) if n else wp.empty(0, dtype=wp.int32, device=dev)
         self.world_dim = dim
         self.device = dev
         wp.synchronize_device(dev)
@@ -137,18 +137,30 @@ class DevicePoints:
             S = sample.numpy().astype(np.float64)
             S = S[np.all(np.isfinite(S), axis=1)]
             if len(S):
-                a, b = np.percentile(S, [0.1, 99.9], axis=0)
-                lo[:dim] = a
-                span = b - a
-                with np.errstate(divide="ignore", over="ignore"):
+                with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+                    a, b = np.percentile(S, [0.1, 99.9], axis=0)
+                    span = b - a
                     cells = np.where(span > 0, 2.0**bits / span, 0.0)
-                scale[:dim] = np.where(np.isfinite(cells), cells, 0.0)
+                ok = np.isfinite(a) & np.isfinite(cells)  # else that axis is one cell
+                lo[:dim] = np.where(ok, a, 0.0)
+                scale[:dim] = np.where(ok, cells, 0.0)
         return wp.vec3d(*lo), wp.vec3d(*scale)
+
+    @property
+    def points(self):
+        """(N, dim) Warp array in storage order (read-only attribute: the kernels index ``order``
+        by it)."""
+        return self._points
+
+    @property
+    def order(self):
+        """(N,) int32 Warp array: the original index of each stored point (read-only attribute)."""
+        return self._order
 
     @property
     def n(self) -> int:
         """Number of points."""
-        return int(self.points.shape[0])
+        return int(self._points.shape[0])
 
 
 def _gather(src, ids, out, n: int, dev: str) -> None:

@@ -329,7 +329,7 @@ def test_prepared_points_give_the_array_results(model, device, monkeypatch):
     np.testing.assert_array_equal(dp.points.numpy(), X.astype(np.float32)[order])
     assert (np.diff(order) != 1).mean() > 0.5  # really reordered
     X32 = X.astype(np.float32)
-    other = type(cam)(cam.matrix()) if hasattr(cam, "P") else cam
+    other = ck.scenes.default_cameras(40, 30)[model]  # other intrinsics, same model
     for kw in ({}, {"k": 5, "radius": 1.2}, {"near": 0.5, "far": 3.0}):
         want = ck.render_points(X32, cam, 32, h, device=device, **kw)
         for chunk in (None, 3001):
@@ -337,8 +337,9 @@ def test_prepared_points_give_the_array_results(model, device, monkeypatch):
             assert got.index.tobytes() == want.index.tobytes()
             assert got.depth.tobytes() == want.depth.tobytes()
         batch = ck.render_points(dp, [cam, other], 32, h, **kw)
-        assert batch.index.tobytes() == ck.render_points(X32, [cam, other], 32, h, device=device,
-                                                         **kw).index.tobytes()
+        wb = ck.render_points(X32, [cam, other], 32, h, device=device, **kw)
+        assert batch.index.tobytes() == wb.index.tobytes() and batch.depth.tobytes() == wb.depth.tobytes()
+        assert batch.index[0].tobytes() != batch.index[1].tobytes()  # two different cameras
     a = ck.project_points(dp, [cam, other], near=0.0, far=5.0)
     b = ck.project_points(X32, [cam, other], device=device, near=0.0, far=5.0)
     for f in ("uv", "depth", "valid"):
@@ -374,6 +375,54 @@ def test_prepared_points_in_interleaved_chunks(device, monkeypatch):
             want_b = ck.render_points(X, cam, 40, 30, device=device, **kw)
             assert got.index.tobytes() == want_b.index.tobytes()
             assert got.depth.tobytes() == want_b.depth.tobytes()
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_non_finite_and_overflowing_depths_inside_the_image(device):
+    """Points that land in the image with a NaN, infinite or beyond-float32 depth are never drawn,
+    whatever near and far (infinite included); -0.0 draws as +0.0; arrays and prepared clouds alike."""
+    cam = ck.Orthographic(principal_point=(1.5, 1.5))
+    z = np.array([np.nan, np.inf, -np.inf, 1e39, -1e39, 3.4028236e38, -3.4028236e38, -0.0, 2.0,
+                  1e-320, -1e-320, 3.4028235e38])
+    X = np.column_stack([np.zeros_like(z), np.zeros_like(z), z])
+    X = np.vstack([X, [[np.nan, 0.0, 1.0], [np.inf, 0.0, 1.0], [0.0, -np.inf, 1.0]]])
+    for near, far in ((None, None), (-np.inf, np.inf), (-np.inf, -np.inf), (np.inf, np.inf),
+                      (-0.0, 0.0), (0.0, np.inf)):
+        for kw in ({}, {"k": 20}, {"radius": 0.6, "k": 3}):
+            want = reference.render_points(X, cam, 3, 3, near=near, far=far, **kw)
+            for pts in (X, ck.prepare_points(X, device=device)):
+                got = ck.render_points(pts, cam, 3, 3, device=None if isinstance(pts, ck.DevicePoints)
+                                       else device, near=near, far=far, **kw)
+                assert got.index.tobytes() == want.index.tobytes(), (near, far, kw)
+                assert got.depth.tobytes() == want.depth.tobytes()
+            drawn = set(want.index[want.index >= 0].tolist())
+            assert not drawn & {0, 1, 2, 3, 4, 12, 13, 14}  # never the non-finite or overflowing ones
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_prepared_grid_edge_cases_and_cpu_ranges(device, monkeypatch):
+    """The Morton grid of all-NaN, identical, huge and single-point clouds; on the CPU a cloud big
+    enough for several threads' ranges (the sorting kernels' offsets, project_points' order slices)."""
+    cam = ck.scenes.default_cameras(24, 18)["Pinhole"]
+    rng = np.random.default_rng(11)
+    clouds = [np.full((50, 3), np.nan), np.tile([[0.1, 0.2, 2.0]], (60, 1)),
+              rng.uniform(-1, 1, (80, 3)) * 1e308, np.array([[0.0, 0.0, 2.0]]),
+              ck.scenes.default_points(70000)]
+    monkeypatch.setenv("CAMKERNELS_CPU_THREADS", "3")
+    import warnings
+    for X in clouds:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # no overflow warnings from the grid
+            dp = ck.prepare_points(X, device=device)
+        assert sorted(dp.order.numpy().tolist()) == list(range(len(X)))
+        for kw in ({}, {"k": 2, "radius": 1.0}):
+            a = ck.render_points(dp, cam, 24, 18, **kw)
+            b = ck.render_points(X, cam, 24, 18, device=device, **kw)
+            assert a.index.tobytes() == b.index.tobytes() and a.depth.tobytes() == b.depth.tobytes()
+        pa, pb = ck.project_points(dp, cam), ck.project_points(X, cam, device=device)
+        assert pa.uv.tobytes() == pb.uv.tobytes() and pa.valid.tobytes() == pb.valid.tobytes()
+    with pytest.raises(AttributeError):
+        dp.order = dp.order  # read-only: the kernels trust it
 
 
 def test_prepared_points_bad_arguments():
