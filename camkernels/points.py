@@ -61,7 +61,8 @@ _NO_ORDER: dict = {}  # an empty order array per device: points in their own ord
 
 def _no_order(device: str):
     if device not in _NO_ORDER:
-        _NO_ORDER[device] = _arrays.warp().empty(0, dtype=_arrays.warp().int32, device=device)
+        wp = _arrays.warp()
+        _NO_ORDER[device] = wp.empty(0, dtype=wp.int32, device=device)
     return _NO_ORDER[device]
 
 
@@ -71,11 +72,12 @@ class DevicePoints:
     The points are sorted by the Morton code of a 2^bits grid cell (10 bits an axis in 3D, 15 in
     2D; the grid spans the 0.1 and 99.9 percentiles of each coordinate over a sample of
     ``GRID_SAMPLE`` points, coordinates outside fall in the border cells, non-finite points
-    last; on a GPU stored in interleaved chunks, see ``INTERLEAVE``, which move them too). Neighbouring threads then
-    project to neighbouring pixels through any camera, so the key buffer's early depth tests and
-    atomics hit the caches instead of one random memory sector each. Each stored point keeps its original index, which is what keys, ties and
-    outputs use: ``render_points`` and ``project_points`` give exactly the results of the
-    original array. Pass it as ``points``; build it with :func:`prepare_points`.
+    last); on a GPU the sorted order is stored in interleaved chunks (``INTERLEAVE``), which
+    moves the non-finite points too. Neighbouring threads then project to neighbouring pixels
+    through any camera, so the key buffer's early depth tests and atomics hit the caches instead
+    of one random memory sector each. Each stored point keeps its original index, which is what
+    keys, ties and outputs use: ``render_points`` and ``project_points`` give exactly the results
+    of the original array. Pass it as ``points``; build it with :func:`prepare_points`.
 
     Attributes:
         points: (N, dim) Warp array (the input's float32 / float64) in storage order.

@@ -246,9 +246,10 @@ def interleave(ids: wp.array(dtype=wp.int32), chunk: int, step: wp.int64, full: 
 
 
 #: Register cap of the render kernels on CUDA: uncapped they take 46-54 registers, which leaves
-#: 62.5% occupancy; at 40 none spill (H100, 10^8 points into 1920 x 1080, pinhole, kernel with
-#: the key fill: 1.28 ms uncapped in a module of its own, 1.04 ms at 40, 1.27 ms at 32 with
-#: spills; bench/points_probe.py --caps).
+#: 62.5% occupancy; at 40 the pinhole kernels do not spill (4 of the 24 render kernels keep an
+#: 8-byte stack frame; read from the sm_90 cubins). H100, 10^8 points into 1920 x 1080, pinhole,
+#: kernel with the key fill: 1.28 ms uncapped in a module of its own, 1.04 ms at 40, 1.27 ms at
+#: 32 with spills (bench/points_probe.py --caps).
 RENDER_MAX_REGISTERS = 40
 PROJECT = {}
 RENDER = {}
