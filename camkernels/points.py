@@ -339,7 +339,7 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
                 b.fill_(int(np.iinfo(np.int64).max))
         if len(parts) > 1 and args.k > 1 and spare is None:
             spare = wp.empty_like(keys)
-        simple = args.k == 1 and args.radius == 0.0
+        simple = args.k == 1 and args.radius == 0.0 and m == 1  # RENDER1: one camera
         kern = (kp.RENDER1 if simple else kp.RENDER)[args.cameras[0].kind, arr.dtype]
         perm = order[start:stop] if order is not None else _no_order(dev)
         _cpu.run([partial(wp.launch, kern, dim=b - a,

@@ -158,6 +158,13 @@ def _make(kind: str, dtype, simple: bool = False, **render_options):
         t = wp.tid() + t0
         ci = int(0)
         i = t
+        if wp.static(simple):  # one camera only: the batch's path would cost registers
+            r1 = image(cam0, points, i)
+            j1 = i
+            if order.shape[0] > 0:
+                j1 = order[i]
+            draw1(r1[0], r1[1], r1[2], 0, j1, width, height, near, far, keys)
+            return
         r = wp.vec3d()
         if cams.shape[0] == 0:
             r = image(cam0, points, i)
@@ -168,10 +175,7 @@ def _make(kind: str, dtype, simple: bool = False, **render_options):
         j = i
         if order.shape[0] > 0:
             j = order[i]
-        if wp.static(simple):
-            draw1(r[0], r[1], r[2], ci, j, width, height, near, far, keys)
-        else:
-            draw(r[0], r[1], r[2], ci, j, width, height, k, radius, near, far, keys)
+        draw(r[0], r[1], r[2], ci, j, width, height, k, radius, near, far, keys)
 
     return project, render
 
@@ -251,6 +255,9 @@ def interleave(ids: wp.array(dtype=wp.int32), chunk: int, step: wp.int64, full: 
 #: kernel with the key fill: 1.28 ms uncapped in a module of its own, 1.04 ms at 40, 1.27 ms at
 #: 32 with spills (bench/points_probe.py --caps).
 RENDER_MAX_REGISTERS = 40
+#: The same for the ``RENDER1`` kernels (one camera, k = 1, radius 0) by camera kind: 32 registers
+#: give full occupancy, the most loads in flight; the kinds whose kernels would spill at 32 keep 40.
+RENDER1_MAX_REGISTERS = {"pinhole": 32, "affine": 32, "pushbroom": 32}
 PROJECT = {}
 RENDER = {}
 #: The render kernels specialised for k = 1 and radius 0 (the common case), same arguments,
@@ -263,7 +270,8 @@ for _dt in (wp.float32, wp.float64):
         PROJECT[_kind, _dt], RENDER[_kind, _dt] = _make(_kind, _dt,
                                                         cuda_max_registers=RENDER_MAX_REGISTERS)
         RENDER1[_kind, _dt] = _make(_kind, _dt, simple=True,
-                                    cuda_max_registers=RENDER_MAX_REGISTERS)[1]
+                                    cuda_max_registers=RENDER1_MAX_REGISTERS.get(
+                                        _kind, RENDER_MAX_REGISTERS))[1]
     MORTON[_dt], GATHER[_dt] = _make_sorting(_dt)
 
 
