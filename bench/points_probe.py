@@ -16,13 +16,13 @@ Kernels (all 1D over the points, pinhole, keys in one int64 buffer, no resolve u
              per 16 x 8 tile the largest depth word, each block of ``key32_shared`` loads these
              64 KB of bounds into shared memory and drops a point above its tile's bound before
              it reads the key buffer (the library's rounds, since removed, kept them in global memory)
-With --sorted, the cloud also goes through ``prepare_points`` in plain Morton order and in
-interleaved chunks (--interleave), and on each storage order:
+With --sorted, the cloud also goes through ``prepare_points`` (Morton order), and on it:
   key64_order   key64 with the key's index read from the order array (what a sorted cloud needs)
   key64_packed  key64 on (x, y, z, index bits) records, one 16-byte load a point
   lib_draw      key64's projection, then the library's ``draw``
   lib_image     the library's pinhole ``image``, then key64's key logic
   the library's render kernel compiled at each register cap of --caps, and ``render_points``
+  (with --per, at each number of points a thread)
 On a GPU each case also reports the GPU time of its kernels (``kernels_ms``).
 Results are printed (median of --repeats); --json writes them. Not a test.
 """
@@ -182,6 +182,19 @@ def render_cap(cap: int):
         RENDER_CAPS[cap] = kp._make("pinhole", wp.float32, module=f"points_probe_render_cap{cap}",
                                     cuda_max_registers=cap)[1]
     return RENDER_CAPS[cap]
+
+
+RENDER1_CAPS: dict = {}
+
+
+def render1_cap(cap: int):
+    """The library's pinhole float32 ``RENDER1`` kernel compiled with at most ``cap`` registers."""
+    from camkernels.kernels import points as kp
+
+    if cap not in RENDER1_CAPS:
+        RENDER1_CAPS[cap] = kp._make("pinhole", wp.float32, simple=True,
+                                     module=f"points_probe_render1_cap{cap}", cuda_max_registers=cap)[1]
+    return RENDER1_CAPS[cap]
 
 
 @wp.kernel(enable_backward=False)
@@ -355,10 +368,14 @@ def main(argv=None) -> int:
                     help="block counts of key32_shared (the H100 has 132 SMs)")
     ap.add_argument("--sorted", action="store_true",
                     help="also the cloud in prepare_points' Morton order (the minimal kernel and the library)")
-    ap.add_argument("--interleave", default="32,256,2048",
-                    help="with --sorted: the interleaved chunk sizes to try besides plain Morton order")
     ap.add_argument("--caps", default="",
                     help="with --sorted: register caps of the library's render kernel to try (e.g. 32,40,48)")
+    ap.add_argument("--render1-caps", default="",
+                    help="with --sorted and --per: register caps of the library's RENDER1 kernel to "
+                         "try at each number of points a thread (e.g. 32,40)")
+    ap.add_argument("--per", default="",
+                    help="points a thread (POINTS_PER_THREAD) to try in the library's renders, "
+                         "e.g. 1,4,8 (default: the library's)")
     ap.add_argument("--only", help="run only the cases whose names contain one of these |-separated parts")
     ap.add_argument("--json")
     a = ap.parse_args(argv)
@@ -417,49 +434,68 @@ def main(argv=None) -> int:
                               render_cap(cap), dim=a.n,
                               inputs=[Xd, ck.points._no_order(dev), cam0, no_cams, W, H, 1, 0.0, -np.inf,
                                       np.inf, 0, keys], device=dev))))
-        saved = dict(ck.points.INTERLEAVE)
-        for chunk in [0] + [int(c) for c in a.interleave.split(",") if c]:
-            ck.points.INTERLEAVE.update(cpu=chunk, cuda=chunk)
-            dp = ck.prepare_points(Xd)
-            what = f"chunks of {chunk} interleaved" if chunk else "plain Morton order"
-            cases += [
-                (f"fill keys + key32 on the sorted xyz ({what})",
-                 with_fill(lambda p=dp.points: wp.launch(key32, dim=a.n, inputs=[p, M32, f32, W, H, keys],
-                                                         device=dev))),
-                (f"fill keys + key64 on the sorted xyz ({what})",
-                 with_fill(lambda p=dp.points: wp.launch(key64, dim=a.n, inputs=[p, M64, f64, W, H, keys],
-                                                         device=dev))),
-                (f"fill keys + key64 on the sorted xyz, index from the order array ({what})",
-                 with_fill(lambda p=dp.points, o=dp.order: wp.launch(
-                     key64_order, dim=a.n, inputs=[p, o, M64, f64, W, H, keys], device=dev))),
-            ]
-            cases += [
-                (f"fill keys + key64_order's projection, the library's draw() ({what})",
-                 with_fill(lambda d=dp: wp.launch(lib_draw, dim=a.n, inputs=[
-                     d.points, d.order, M64, f64, W, H, 1, 0.0, -np.inf, np.inf, keys], device=dev))),
-                (f"fill keys + the library's pinhole image(), key64_order's key ({what})",
-                 with_fill(lambda d=dp: wp.launch(lib_image, dim=a.n, inputs=[
-                     d.points, d.order, cam0, W, H, keys], device=dev))),
-            ]
-            packed = wp.empty(a.n, dtype=wp.vec4f, device=dev)
-            wp.launch(pack, dim=a.n, inputs=[dp.points, dp.order, packed], device=dev)
-            cases += [
-                (f"fill keys + key64 on packed (x, y, z, index) records ({what})",
-                 with_fill(lambda p=packed: wp.launch(key64_packed, dim=a.n, inputs=[p, M64, f64, W, H, keys],
-                                                      device=dev))),
-                (f"camkernels render_points(prepare_points(xyz)) ({what})",
-                 lambda d=dp: ck.render_points(d, cam, W, H, as_numpy=False)),
-            ]
-            for cap in [int(c) for c in a.caps.split(",") if c]:
-                kern = render_cap(cap)
-                cases.append((f"fill keys + the library's render kernel at {cap} registers ({what})",
-                              with_fill(lambda d=dp, kern=kern: wp.launch(
-                                  kern, dim=a.n, inputs=[d.points, d.order, cam0, no_cams, W, H, 1, 0.0,
-                                                         -np.inf, np.inf, 0, keys], device=dev))))
-            if chunk == 0:
-                cases.append(("camkernels render_points, sorted xyz as an array (no order array)",
-                              lambda p=dp.points: ck.render_points(p, cam, W, H, device=dev, as_numpy=False)))
-        ck.points.INTERLEAVE.update(saved)
+        dp = ck.prepare_points(Xd)
+        what = "Morton order"
+        cases += [
+            (f"fill keys + key32 on the sorted xyz ({what})",
+             with_fill(lambda p=dp.points: wp.launch(key32, dim=a.n, inputs=[p, M32, f32, W, H, keys],
+                                                     device=dev))),
+            (f"fill keys + key64 on the sorted xyz ({what})",
+             with_fill(lambda p=dp.points: wp.launch(key64, dim=a.n, inputs=[p, M64, f64, W, H, keys],
+                                                     device=dev))),
+            (f"fill keys + key64 on the sorted xyz, index from the order array ({what})",
+             with_fill(lambda p=dp.points, o=dp.order: wp.launch(
+                 key64_order, dim=a.n, inputs=[p, o, M64, f64, W, H, keys], device=dev))),
+        ]
+        cases += [
+            (f"fill keys + key64_order's projection, the library's draw() ({what})",
+             with_fill(lambda d=dp: wp.launch(lib_draw, dim=a.n, inputs=[
+                 d.points, d.order, M64, f64, W, H, 1, 0.0, -np.inf, np.inf, keys], device=dev))),
+            (f"fill keys + the library's pinhole image(), key64_order's key ({what})",
+             with_fill(lambda d=dp: wp.launch(lib_image, dim=a.n, inputs=[
+                 d.points, d.order, cam0, W, H, keys], device=dev))),
+        ]
+        packed = wp.empty(a.n, dtype=wp.vec4f, device=dev)
+        wp.launch(pack, dim=a.n, inputs=[dp.points, dp.order, packed], device=dev)
+        cases += [
+            (f"fill keys + key64 on packed (x, y, z, index) records ({what})",
+             with_fill(lambda p=packed: wp.launch(key64_packed, dim=a.n, inputs=[p, M64, f64, W, H, keys],
+                                                  device=dev))),
+            (f"camkernels render_points(prepare_points(xyz)) ({what})",
+             lambda d=dp: ck.render_points(d, cam, W, H, as_numpy=False)),
+        ]
+        for cap in [int(c) for c in a.caps.split(",") if c]:
+            kern = render_cap(cap)
+            cases.append((f"fill keys + the library's render kernel at {cap} registers ({what})",
+                          with_fill(lambda d=dp, kern=kern: wp.launch(
+                              kern, dim=a.n, inputs=[d.points, d.order, cam0, no_cams, W, H, 1, 0.0,
+                                                     -np.inf, np.inf, 0, keys], device=dev))))
+        for cap in [int(c) for c in a.render1_caps.split(",") if c]:
+            for per in [int(p) for p in a.per.split(",") if p]:
+                cases.append((f"fill keys + RENDER1 at {cap} registers, {per} points a thread ({what})",
+                              with_fill(lambda d=dp, kern=render1_cap(cap), per=per: wp.launch(
+                                  kern, dim=-(-a.n // per), inputs=[
+                                      d.points, d.order, cam0, W, H, -np.inf, np.inf, 0, a.n, per,
+                                      keys], device=dev))))
+        cases.append(("camkernels render_points, sorted xyz as an array (no order array)",
+                      lambda p=dp.points: ck.render_points(p, cam, W, H, device=dev, as_numpy=False)))
+
+    def runs_of(run, per):
+        def go():
+            saved = dict(ck.points.POINTS_PER_THREAD)
+            ck.points.POINTS_PER_THREAD.update(cpu={"array": per, "prepared": per},
+                                               cuda={"array": per, "prepared": per})
+            try:
+                run()
+            finally:
+                ck.points.POINTS_PER_THREAD.update(saved)
+        return go
+
+    pers = [int(p) for p in a.per.split(",") if p]
+    if pers:
+        cases = [(f"{name} [{p} points a thread]", runs_of(run, p)) if "render_points" in name
+                 else (name, run) for name, run in cases for p in pers if p == pers[0] or
+                 "render_points" in name]
     if a.only:
         cases = [c for c in cases if any(o in c[0] for o in a.only.split("|"))]
     sx, sy = 4, 3

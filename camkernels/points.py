@@ -6,7 +6,6 @@ pixel-equal); see the README's conventions.
 
 from __future__ import annotations
 
-import math
 import time
 from functools import partial
 from typing import Any
@@ -22,21 +21,18 @@ MAX_CHUNK = 2**31 - 1
 MAX_PREPARED = 2**30
 #: Points of the sample whose coordinate percentiles set the Morton grid of ``prepare_points``.
 GRID_SAMPLE = 65536
-#: Chunk of ``prepare_points``' storage order by device kind: on a GPU the Morton-sorted cloud
-#: is stored in chunks of this many points (a thread block's worth), consecutive chunks far apart
-#: in Morton order, so a block's points stay neighbours while the ~10^5 points in flight at once
-#: spread over the whole cloud instead of crowding a few pixels (whose stale early depth tests
-#: would all pass and queue atomics on the same keys). 0: plain Morton order (the CPU runs the
-#: points in order on few threads).
-INTERLEAVE = {"cpu": 0, "cuda": 256}
+#: Points each thread of a one-camera k = 1 render takes in a row, by device kind and input: a run
+#: of them in one pixel (consecutive points of a spatially sorted cloud) costs one early depth test
+#: and at most one atomic, instead of all of them at once passing the stale test and queueing
+#: atomics on one key. H100, 10^8 points into 1920x1080 (bench/RESULTS.md): a prepared surface
+#: cloud 0.78 ms at 4 against 1.22 at 1; an array in random order 1.07-1.08 ms at 2, 1.09-1.12 at
+#: 1, 1.22-1.24 at 4 (its runs never share a pixel, and longer ones coalesce worse).
+POINTS_PER_THREAD = {"cpu": {"array": 4, "prepared": 4}, "cuda": {"array": 2, "prepared": 4}}
 
 
-def _interleave_step(full: int) -> int:
-    """A stride coprime to ``full`` near full / golden ratio (consecutive chunks land far apart)."""
-    step = max(1, int(full * 0.6180339887))
-    while math.gcd(step, full) != 1:
-        step += 1
-    return step
+def _device_kind(device: str) -> str:
+    """"cuda" or "cpu": the key of the per-device settings above."""
+    return "cuda" if device.startswith("cuda") else "cpu"
 
 
 def _kernels():
@@ -72,10 +68,9 @@ class DevicePoints:
     The points are sorted by the Morton code of a 2^bits grid cell (10 bits an axis in 3D, 15 in
     2D; the grid spans the 0.1 and 99.9 percentiles of each coordinate over a sample of
     ``GRID_SAMPLE`` points, coordinates outside fall in the border cells, non-finite points
-    last); on a GPU the sorted order is stored in interleaved chunks (``INTERLEAVE``), which
-    moves the non-finite points too. Neighbouring threads then project to neighbouring pixels
-    through any camera, so the key buffer's early depth tests and atomics hit the caches instead
-    of one random memory sector each. Each stored point keeps its original index, which is what
+    last). Neighbouring threads then project to neighbouring pixels through any camera, so the
+    key buffer's early depth tests and atomics hit the caches instead of one random memory sector
+    each, and a thread's run of points (``POINTS_PER_THREAD``) often shares one pixel. Each stored point keeps its original index, which is what
     keys, ties and outputs use: ``render_points`` and ``project_points`` give exactly the results
     of the original array. Pass it as ``points``; build it with :func:`prepare_points`.
 
@@ -111,12 +106,6 @@ class DevicePoints:
                               inputs=[arr, lo, scale, a, codes, ids], device=dev)
                       for a, b in _cpu.ranges(n, dev)], [kp], dev)
             wp.utils.radix_sort_pairs(codes, ids, n, 0, 31)
-            chunk = INTERLEAVE["cuda" if dev.startswith("cuda") else "cpu"]
-            if chunk and n // chunk > 1:
-                full = n // chunk
-                wp.launch(kp.interleave, dim=n, inputs=[ids, chunk, wp.int64(_interleave_step(full)),
-                                                        full, codes], device=dev)
-                ids = codes  # the sort keys are spent; their first n slots now hold the order
             _gather(arr, ids, out, n, dev)
         self._points = out
         self._order = wp.clone(ids[:n]) if n else wp.empty(0, dtype=wp.int32, device=dev)
@@ -339,13 +328,20 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
                 b.fill_(int(np.iinfo(np.int64).max))
         if len(parts) > 1 and args.k > 1 and spare is None:
             spare = wp.empty_like(keys)
-        simple = args.k == 1 and args.radius == 0.0 and m == 1  # RENDER1: one camera
-        kern = (kp.RENDER1 if simple else kp.RENDER)[args.cameras[0].kind, arr.dtype]
         perm = order[start:stop] if order is not None else _no_order(dev)
-        _cpu.run([partial(wp.launch, kern, dim=b - a,
-                          inputs=[arr, perm, cam0, cams, args.width, args.height, args.k,
-                                  args.radius, args.near, args.far, a, buf], device=dev)
-                  for (a, b), buf in zip(parts, bufs)], [kp], dev)
+        kind = args.cameras[0].kind, arr.dtype
+        if args.k == 1 and args.radius == 0.0 and m == 1:  # RENDER1: one camera
+            per = POINTS_PER_THREAD[_device_kind(dev)]["array" if order is None else "prepared"]
+            launches = [partial(wp.launch, kp.RENDER1[kind], dim=-(-(b - a) // per),
+                                inputs=[arr, perm, cam0, args.width, args.height, args.near,
+                                        args.far, a, b, per, buf], device=dev)
+                        for (a, b), buf in zip(parts, bufs)]
+        else:
+            launches = [partial(wp.launch, kp.RENDER[kind], dim=b - a,
+                                inputs=[arr, perm, cam0, cams, args.width, args.height, args.k,
+                                        args.radius, args.near, args.far, a, buf], device=dev)
+                        for (a, b), buf in zip(parts, bufs)]
+        _cpu.run(launches, [kp], dev)
         _cpu.merge_keys(bufs[:len(parts)], args.k, spare, dev)
         if start == 0:
             _resolve(keys, 0, depth, index, dev)

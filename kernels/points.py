@@ -73,13 +73,18 @@ def draw(u: wp.float64, v: wp.float64, d: wp.float64, ci: int, i: int, width: in
 
 
 @wp.func
-def draw1(u: wp.float64, v: wp.float64, d: wp.float64, ci: int, i: int, width: int, height: int,
-          near: wp.float64, far: wp.float64, keys: wp.array(dtype=wp.int64)):
-    """``draw`` for k = 1 and radius 0: the pixel containing (u, v) keeps the smaller key."""
+def pixel(u: wp.float64, v: wp.float64, width: int, height: int) -> int:
+    """The pixel (row-major slot) containing (u, v); -1 outside the image (NaN too)."""
     if u >= ZERO and u < wp.float64(width) and v >= ZERO and v < wp.float64(height):
-        key = point_key(d, i, near, far)
-        p = (ci * height + int(v)) * width + int(u)
-        if key < keys[p]:  # EMPTY never is
+        return int(v) * width + int(u)  # truncation is floor here
+    return -1
+
+
+@wp.func
+def keep_smaller(keys: wp.array(dtype=wp.int64), p: int, key: wp.int64):
+    """Slot p keeps the smaller of its key and ``key`` (nothing for p < 0)."""
+    if p >= 0:
+        if key < keys[p]:  # the early depth test
             wp.atomic_min(keys, p, key)
 
 
@@ -147,6 +152,35 @@ def _make(kind: str, dtype, simple: bool = False, **render_options):
         depth[ci, o] = r[2]
         valid[ci, o] = finite(r[0]) and finite(r[1]) and finite(r[2]) and r[2] >= near and r[2] <= far
 
+    if simple:
+        @wp.kernel(enable_backward=False, **render_options)
+        def render1(points: wp.array2d(dtype=dtype), order: wp.array(dtype=wp.int32), cam: Params,
+                    width: int, height: int, near: wp.float64, far: wp.float64, t0: int,
+                    end: int, per: int, keys: wp.array(dtype=wp.int64)):
+            """k = 1, radius 0, one camera: thread t draws points t0 + t per ... up to end,
+            keeping the smallest key of a run of points in one pixel and inserting it when the
+            run ends (consecutive points of a spatially sorted cloud share pixels)."""
+            i0 = t0 + wp.tid() * per
+            run = int(-1)  # the pixel of the current run, its smallest key
+            best = EMPTY
+            for i in range(i0, wp.min(i0 + per, end)):
+                r = image(cam, points, i)
+                j = i
+                if order.shape[0] > 0:
+                    j = order[i]
+                key = point_key(r[2], j, near, far)
+                p = pixel(r[0], r[1], width, height)
+                if p >= 0 and key != EMPTY:
+                    if p != run:
+                        keep_smaller(keys, run, best)
+                        run = p
+                        best = key
+                    elif key < best:
+                        best = key
+            keep_smaller(keys, run, best)
+
+        return project, render1
+
     @wp.kernel(enable_backward=False, **render_options)
     def render(points: wp.array2d(dtype=dtype), order: wp.array(dtype=wp.int32), cam0: Params,
                cams: wp.array(dtype=Params), width: int, height: int, k: int,
@@ -154,17 +188,10 @@ def _make(kind: str, dtype, simple: bool = False, **render_options):
                keys: wp.array(dtype=wp.int64)):
         """Insert every drawable point's key into the pixels it covers; thread t (from t0) is
         point t % N of camera t // N (a single camera comes by value, ``cams`` then empty); the
-        key holds order[i] for a spatially sorted cloud, else i (``simple``: k = 1, radius 0)."""
+        key holds order[i] for a spatially sorted cloud, else i."""
         t = wp.tid() + t0
         ci = int(0)
         i = t
-        if wp.static(simple):  # one camera only: the batch's path would cost registers
-            r1 = image(cam0, points, i)
-            j1 = i
-            if order.shape[0] > 0:
-                j1 = order[i]
-            draw1(r1[0], r1[1], r1[2], 0, j1, width, height, near, far, keys)
-            return
         r = wp.vec3d()
         if cams.shape[0] == 0:
             r = image(cam0, points, i)
@@ -236,19 +263,6 @@ def _make_sorting(dtype):
     return morton, gather
 
 
-@wp.kernel(enable_backward=False)
-def interleave(ids: wp.array(dtype=wp.int32), chunk: int, step: wp.int64, full: int,
-               out: wp.array(dtype=wp.int32)):
-    """Storage slot s takes sorted slot r(s): the s // chunk-th of the ``full`` whole chunks of
-    storage holds sorted chunk (s // chunk) step mod full (step coprime to full); the rest stays."""
-    s = wp.tid()
-    r = s
-    if s < full * chunk:
-        c = wp.int64(s / chunk)
-        r = int((c * step) % wp.int64(full)) * chunk + s % chunk
-    out[s] = ids[r]
-
-
 #: Register cap of the render kernels on CUDA: uncapped they take 46-54 registers, which leaves
 #: 62.5% occupancy; at 40 the pinhole kernels do not spill (4 of the 24 render kernels keep an
 #: 8-byte stack frame; read from the sm_90 cubins). H100, 10^8 points into 1920 x 1080, pinhole,
@@ -260,8 +274,8 @@ RENDER_MAX_REGISTERS = 40
 RENDER1_MAX_REGISTERS = {"pinhole": 32, "affine": 32, "pushbroom": 32}
 PROJECT = {}
 RENDER = {}
-#: The render kernels specialised for k = 1 and radius 0 (the common case), same arguments,
-#: without ``draw``'s k-buffer and disk code.
+#: The render kernels specialised for one camera, k = 1 and radius 0 (the common case): no
+#: k-buffer, disk or batch code, and a run of ``per`` consecutive points a thread.
 RENDER1 = {}
 MORTON = {}
 GATHER = {}

@@ -145,14 +145,19 @@ def test_no_write_outside_the_buffers(device):
             keys.fill_(int(np.iinfo(np.int64).max))
             cams = wp.empty(0, dtype=kc.pinhole.Params, device=device)
             pts = wp.array(X, dtype=wp.float64, device=device)
-            kernels = [kp.RENDER] + ([kp.RENDER1] if k == 1 and radius == 0.0 else [])
-            for order, kern in itertools.product((np.zeros(0, np.int32),
-                                                  np.arange(len(X), dtype=np.int32)[::-1]), kernels):
+            runs = [None] + ([1, 3, 8] if k == 1 and radius == 0.0 else [])  # RENDER, RENDER1
+            for order, per in itertools.product((np.zeros(0, np.int32),
+                                                 np.arange(len(X), dtype=np.int32)[::-1]), runs):
                 keys.fill_(int(np.iinfo(np.int64).max))
-                wp.launch(kern["pinhole", wp.float64], dim=len(X),
-                          inputs=[pts, wp.array(order, dtype=wp.int32, device=device),
-                                  kc.pinhole.params(cam), cams, W, H, k, radius, -np.inf, np.inf,
-                                  0, keys], device=device)
+                perm = wp.array(order, dtype=wp.int32, device=device)
+                if per is None:
+                    wp.launch(kp.RENDER["pinhole", wp.float64], dim=len(X),
+                              inputs=[pts, perm, kc.pinhole.params(cam), cams, W, H, k, radius,
+                                      -np.inf, np.inf, 0, keys], device=device)
+                else:
+                    wp.launch(kp.RENDER1["pinhole", wp.float64], dim=-(-len(X) // per),
+                              inputs=[pts, perm, kc.pinhole.params(cam), W, H, -np.inf, np.inf,
+                                      0, len(X), per, keys], device=device)
                 b = big.numpy()
                 assert (b[:pad] == 12345).all() and (b[pad + n_slots:] == 12345).all()
                 assert (b[pad:pad + n_slots] != 12345).all()
@@ -311,9 +316,8 @@ def test_devices_agree_bit_for_bit():
 @pytest.mark.parametrize("model", ["Pinhole", "AffineCamera", "LinearPushbroom", "LineCamera"])
 def test_prepared_points_give_the_array_results(model, device, monkeypatch):
     """A DevicePoints (points sorted by Morton code, original indices kept) renders and projects
-    exactly as its array: batches, chunks, k, radius, ties, non-finite points (in plain Morton
-    order here; the GPU's interleaved chunks are the next test's)."""
-    monkeypatch.setitem(ck.points.INTERLEAVE, "cuda", 0)
+    exactly as its array: batches, chunks, runs of points a thread, k, radius, ties, non-finite
+    points."""
     cam = ck.scenes.default_cameras(32, 24)[model]
     dim = cam.world_dim
     X = ck.scenes.default_points_2d(4000) if dim == 2 else ck.scenes.default_points(20000)
@@ -332,10 +336,14 @@ def test_prepared_points_give_the_array_results(model, device, monkeypatch):
     other = ck.scenes.default_cameras(40, 30)[model]  # other intrinsics, same model
     for kw in ({}, {"k": 5, "radius": 1.2}, {"near": 0.5, "far": 3.0}):
         want = ck.render_points(X32, cam, 32, h, device=device, **kw)
-        for chunk in (None, 3001):
+        for chunk, per in ((None, 1), (3001, 1), (None, 3), (3001, 16), (None, 4)):  # points a thread
+            for kind in ("cpu", "cuda"):
+                monkeypatch.setitem(ck.points.POINTS_PER_THREAD, kind, {"array": per, "prepared": per})
             got = ck.render_points(dp, cam, 32, h, chunk_size=chunk, **kw)
             assert got.index.tobytes() == want.index.tobytes()
             assert got.depth.tobytes() == want.depth.tobytes()
+            arr = ck.render_points(X32, cam, 32, h, device=device, chunk_size=chunk, **kw)
+            assert arr.index.tobytes() == want.index.tobytes()
         batch = ck.render_points(dp, [cam, other], 32, h, **kw)
         wb = ck.render_points(X32, [cam, other], 32, h, device=device, **kw)
         assert batch.index.tobytes() == wb.index.tobytes() and batch.depth.tobytes() == wb.depth.tobytes()
@@ -347,34 +355,6 @@ def test_prepared_points_give_the_array_results(model, device, monkeypatch):
     empty = ck.prepare_points(np.zeros((0, dim)), dim=dim, device=device)
     assert empty.n == 0 and (ck.render_points(empty, cam, 32, h).index == -1).all()
     assert ck.project_points(empty, cam).depth.shape == (0,)
-
-
-@pytest.mark.parametrize("device", DEVICES)
-def test_prepared_points_in_interleaved_chunks(device, monkeypatch):
-    """The GPU's storage order (Morton chunks spread out) forced here on every device: the stored
-    order is the plain Morton order with whole chunks permuted, and the buffers are unchanged."""
-    cam = ck.scenes.default_cameras(40, 30)["Pinhole"]
-    X = ck.scenes.default_points(9000)
-    plain = {}
-    for chunk in (0, 64, 1000):
-        for kind in ("cpu", "cuda"):
-            monkeypatch.setitem(ck.points.INTERLEAVE, kind, chunk)
-        dp = ck.prepare_points(X, device=device)
-        plain.setdefault("order", dp.order.numpy())
-        order = dp.order.numpy()
-        if chunk:
-            full = len(X) // chunk
-            blocks = order[:full * chunk].reshape(full, chunk)
-            want = plain["order"][:full * chunk].reshape(full, chunk)
-            starts = [np.flatnonzero(want[:, 0] == b[0])[0] for b in blocks]
-            assert sorted(starts) == list(range(full)) and starts != sorted(starts)
-            np.testing.assert_array_equal(want[starts], blocks)
-            np.testing.assert_array_equal(order[full * chunk:], plain["order"][full * chunk:])
-        for kw in ({}, {"k": 3, "radius": 1.0}):
-            got = ck.render_points(dp, cam, 40, 30, **kw)
-            want_b = ck.render_points(X, cam, 40, 30, device=device, **kw)
-            assert got.index.tobytes() == want_b.index.tobytes()
-            assert got.depth.tobytes() == want_b.depth.tobytes()
 
 
 @pytest.mark.parametrize("device", DEVICES)
