@@ -21,8 +21,9 @@ With --sorted, the cloud also goes through ``prepare_points`` (Morton order), an
   key64_packed  key64 on (x, y, z, index bits) records, one 16-byte load a point
   lib_draw      key64's projection, then the library's ``draw``
   lib_image     the library's pinhole ``image``, then key64's key logic
-  the library's render kernel compiled at each register cap of --caps, and ``render_points``
-  (with --per, at each number of points a thread)
+  the library's render kernel compiled at each register cap of --caps, the library's RENDER1
+  kernel at each cap of --render1-caps, and ``render_points`` (with --per, each at each number
+  of points a thread)
 On a GPU each case also reports the GPU time of its kernels (``kernels_ms``).
 Results are printed (median of --repeats); --json writes them. Not a test.
 """
@@ -371,8 +372,8 @@ def main(argv=None) -> int:
     ap.add_argument("--caps", default="",
                     help="with --sorted: register caps of the library's render kernel to try (e.g. 32,40,48)")
     ap.add_argument("--render1-caps", default="",
-                    help="with --sorted and --per: register caps of the library's RENDER1 kernel to "
-                         "try at each number of points a thread (e.g. 32,40)")
+                    help="with --sorted: register caps of the library's RENDER1 kernel to try "
+                         "(e.g. 32,40), at each number of points a thread of --per")
     ap.add_argument("--per", default="",
                     help="points a thread (POINTS_PER_THREAD) to try in the library's renders, "
                          "e.g. 1,4,8 (default: the library's)")
@@ -471,7 +472,8 @@ def main(argv=None) -> int:
                               kern, dim=a.n, inputs=[d.points, d.order, cam0, no_cams, W, H, 1, 0.0,
                                                      -np.inf, np.inf, 0, keys], device=dev))))
         for cap in [int(c) for c in a.render1_caps.split(",") if c]:
-            for per in [int(p) for p in a.per.split(",") if p]:
+            for per in [int(p) for p in a.per.split(",") if p] or [ck.points.POINTS_PER_THREAD[
+                    "cuda" if dev.startswith("cuda") else "cpu"]["prepared"]]:
                 cases.append((f"fill keys + RENDER1 at {cap} registers, {per} points a thread ({what})",
                               with_fill(lambda d=dp, kern=render1_cap(cap), per=per: wp.launch(
                                   kern, dim=-(-a.n // per), inputs=[

@@ -70,9 +70,10 @@ class DevicePoints:
     ``GRID_SAMPLE`` points, coordinates outside fall in the border cells, non-finite points
     last). Neighbouring threads then project to neighbouring pixels through any camera, so the
     key buffer's early depth tests and atomics hit the caches instead of one random memory sector
-    each, and a thread's run of points (``POINTS_PER_THREAD``) often shares one pixel. Each stored point keeps its original index, which is what
-    keys, ties and outputs use: ``render_points`` and ``project_points`` give exactly the results
-    of the original array. Pass it as ``points``; build it with :func:`prepare_points`.
+    each, and a thread's run of points (``POINTS_PER_THREAD``) often shares one pixel. Each stored
+    point keeps its original index, which is what keys, ties and outputs use: ``render_points``
+    and ``project_points`` give exactly the results of the original array. Pass it as
+    ``points``; build it with :func:`prepare_points`.
 
     Attributes:
         points: (N, dim) Warp array (the input's float32 / float64) in storage order.

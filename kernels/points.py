@@ -163,7 +163,7 @@ def _make(kind: str, dtype, simple: bool = False, **render_options):
             i0 = t0 + wp.tid() * per
             run = int(-1)  # the pixel of the current run, its smallest key
             best = EMPTY
-            for i in range(i0, wp.min(i0 + per, end)):
+            for i in range(i0, i0 + wp.min(per, end - i0)):  # no int32 overflow near 2^31
                 r = image(cam, points, i)
                 j = i
                 if order.shape[0] > 0:
@@ -264,14 +264,17 @@ def _make_sorting(dtype):
 
 
 #: Register cap of the render kernels on CUDA: uncapped they take 46-54 registers, which leaves
-#: 62.5% occupancy; at 40 the pinhole kernels do not spill (4 of the 24 render kernels keep an
+#: 62.5% occupancy; at 40 the pinhole kernels do not spill (4 of the 12 ``RENDER`` kernels keep an
 #: 8-byte stack frame; read from the sm_90 cubins). H100, 10^8 points into 1920 x 1080, pinhole,
 #: kernel with the key fill: 1.28 ms uncapped in a module of its own, 1.04 ms at 40, 1.27 ms at
 #: 32 with spills (bench/points_probe.py --caps).
 RENDER_MAX_REGISTERS = 40
-#: The same for the ``RENDER1`` kernels (one camera, k = 1, radius 0) by camera kind: 32 registers
-#: give full occupancy, the most loads in flight; the kinds whose kernels would spill at 32 keep 40.
-RENDER1_MAX_REGISTERS = {"pinhole": 32, "affine": 32, "pushbroom": 32}
+#: The same for the ``RENDER1`` kernels (one camera, k = 1, radius 0) by camera kind, the others
+#: at ``RENDER_MAX_REGISTERS``: 32 registers give full occupancy, the most loads in flight. The
+#: pinhole kernels keep an 8-byte stack frame at 32 (none at 40) and still run faster there (H100,
+#: a prepared cloud, 4 points a thread: 0.792 against 0.803 ms, bench/RESULTS.md); the affine ones
+#: fit; the pushbroom ones would spill 32 bytes, and the other kinds' keep 16-24 bytes at 40.
+RENDER1_MAX_REGISTERS = {"pinhole": 32, "affine": 32}
 PROJECT = {}
 RENDER = {}
 #: The render kernels specialised for one camera, k = 1 and radius 0 (the common case): no

@@ -75,7 +75,7 @@ def test_points_split_over_threads_equal_one_thread(splits, monkeypatch, model, 
     X = np.vstack([X, X[:700]])  # exact duplicates in other threads' ranges: the tie rule
     X[5] = np.nan
     got = ck.render_points(X, cam, W, h, k=k, radius=radius, device="cpu")
-    assert max(splits) == 3 and splits.names & {"render", "render1"}
+    assert max(splits) == 3 and ("render1" if (k, radius) == (1, 0.0) else "render") in splits.names
     want = one_thread(monkeypatch, lambda: ck.render_points(X, cam, W, h, k=k, radius=radius,
                                                             device="cpu"))
     assert_identical(got, want)
@@ -89,7 +89,7 @@ def test_point_chunks_and_batches_split_over_threads(splits, monkeypatch):
     batch = [cams["Pinhole"], cams["ProjectiveCamera"]]
     X = ck.scenes.default_points(8000)
     got = ck.render_points(X, batch, W, H, k=2, chunk_size=3000, device="cpu")
-    assert max(splits) == 3 and splits.names & {"render", "render1"}
+    assert max(splits) == 3 and "render" in splits.names
     want = one_thread(monkeypatch, lambda: ck.render_points(X, batch, W, H, k=2, device="cpu"))
     assert_identical(got, want)
 

@@ -145,22 +145,51 @@ def test_no_write_outside_the_buffers(device):
             keys.fill_(int(np.iinfo(np.int64).max))
             cams = wp.empty(0, dtype=kc.pinhole.Params, device=device)
             pts = wp.array(X, dtype=wp.float64, device=device)
-            runs = [None] + ([1, 3, 8] if k == 1 and radius == 0.0 else [])  # RENDER, RENDER1
-            for order, per in itertools.product((np.zeros(0, np.int32),
-                                                 np.arange(len(X), dtype=np.int32)[::-1]), runs):
-                keys.fill_(int(np.iinfo(np.int64).max))
+            # RENDER, then (k = 1, radius 0) RENDER1 with runs of 1, 3 and 8 points a thread,
+            # in one launch and in two ranges (t0 > 0): the same keys as RENDER
+            runs = [None] + ([1, 3, 8] if k == 1 and radius == 0.0 else [])
+            for order in (np.zeros(0, np.int32), np.arange(len(X), dtype=np.int32)[::-1]):
                 perm = wp.array(order, dtype=wp.int32, device=device)
-                if per is None:
-                    wp.launch(kp.RENDER["pinhole", wp.float64], dim=len(X),
-                              inputs=[pts, perm, kc.pinhole.params(cam), cams, W, H, k, radius,
-                                      -np.inf, np.inf, 0, keys], device=device)
-                else:
-                    wp.launch(kp.RENDER1["pinhole", wp.float64], dim=-(-len(X) // per),
-                              inputs=[pts, perm, kc.pinhole.params(cam), W, H, -np.inf, np.inf,
-                                      0, len(X), per, keys], device=device)
-                b = big.numpy()
-                assert (b[:pad] == 12345).all() and (b[pad + n_slots:] == 12345).all()
-                assert (b[pad:pad + n_slots] != 12345).all()
+                first = None
+                for per, cut in itertools.product(runs, (0, 1777)):
+                    if per is None and cut:
+                        continue
+                    keys.fill_(int(np.iinfo(np.int64).max))
+                    if per is None:
+                        wp.launch(kp.RENDER["pinhole", wp.float64], dim=len(X),
+                                  inputs=[pts, perm, kc.pinhole.params(cam), cams, W, H, k, radius,
+                                          -np.inf, np.inf, 0, keys], device=device)
+                    for a, b in ([] if per is None else [(0, cut), (cut, len(X))] if cut else [(0, len(X))]):
+                        wp.launch(kp.RENDER1["pinhole", wp.float64], dim=-(-(b - a) // per),
+                                  inputs=[pts, perm, kc.pinhole.params(cam), W, H, -np.inf, np.inf,
+                                          a, b, per, keys], device=device)
+                    big_np = big.numpy()
+                    assert (big_np[:pad] == 12345).all() and (big_np[pad + n_slots:] == 12345).all()
+                    if first is None:
+                        first = keys.numpy()
+                        assert (first != np.iinfo(np.int64).max).any()
+                    else:
+                        np.testing.assert_array_equal(keys.numpy(), first)
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_runs_of_points_near_the_int32_limit(device):
+    """RENDER1's run of a thread ends at ``end`` without int32 overflow: the last points of a
+    launch range ending at 2^31 - 1 (one point repeated by a zero row stride) are drawn."""
+    from camkernels.kernels import cameras as kc
+
+    cam = ck.Pinhole.from_intrinsics(f=3.0, cx=3.5, cy=2.5)
+    base = wp.array(np.array([[0.0, 0.0, 1.0]]), dtype=wp.float64, device=device)
+    n = 2**31 - 1
+    pts = wp.array(ptr=base.ptr, dtype=wp.float64, shape=(n, 3), strides=(0, 8), device=device)
+    keys = kp.empty_keys(35, device)
+    for t0, per in ((n - 1, 1), (n - 1, 2), (n - 1, 4), (n - 3, 4), (n - 5, 4), (n - 7, 3)):
+        keys.fill_(int(np.iinfo(np.int64).max))
+        wp.launch(kp.RENDER1["pinhole", wp.float64], dim=-(-(n - t0) // per),
+                  inputs=[pts, wp.empty(0, dtype=wp.int32, device=device), kc.pinhole.params(cam), 7,
+                          5, -np.inf, np.inf, t0, n, per, keys], device=device)
+        drawn = keys.numpy()[keys.numpy() != np.iinfo(np.int64).max]
+        assert (drawn & 0xFFFFFFFF).tolist() == [t0], (t0, per)  # the lowest index of the pixel
 
 
 @pytest.mark.parametrize("device", DEVICES)
@@ -335,6 +364,8 @@ def test_prepared_points_give_the_array_results(model, device, monkeypatch):
     X32 = X.astype(np.float32)
     other = ck.scenes.default_cameras(40, 30)[model]  # other intrinsics, same model
     for kw in ({}, {"k": 5, "radius": 1.2}, {"near": 0.5, "far": 3.0}):
+        for kind in ("cpu", "cuda"):
+            monkeypatch.setitem(ck.points.POINTS_PER_THREAD, kind, {"array": 1, "prepared": 1})
         want = ck.render_points(X32, cam, 32, h, device=device, **kw)
         for chunk, per in ((None, 1), (3001, 1), (None, 3), (3001, 16), (None, 4)):  # points a thread
             for kind in ("cpu", "cuda"):
@@ -344,6 +375,7 @@ def test_prepared_points_give_the_array_results(model, device, monkeypatch):
             assert got.depth.tobytes() == want.depth.tobytes()
             arr = ck.render_points(X32, cam, 32, h, device=device, chunk_size=chunk, **kw)
             assert arr.index.tobytes() == want.index.tobytes()
+            assert arr.depth.tobytes() == want.depth.tobytes()
         batch = ck.render_points(dp, [cam, other], 32, h, **kw)
         wb = ck.render_points(X32, [cam, other], 32, h, device=device, **kw)
         assert batch.index.tobytes() == wb.index.tobytes() and batch.depth.tobytes() == wb.depth.tobytes()
