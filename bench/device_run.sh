@@ -3,7 +3,8 @@
 # bench/RESULTS.md), in three calls made back to back while the machine stays warm:
 #   1. carry .device/warp.part00 .device/warp-clang.so.xz:  cp .device/warp.part00 .device/warp-clang.so.xz /tmp/
 #   2. carry .device/warp.part01 .device/wheels .device/warpcache: bash bench/device_run.sh tests
-#      (or "all": the tests, then the two headline benchmarks and bench/points_probe.py, in one call)
+#      (or "all": the tests, then the two headline benchmarks and bench/points_probe.py, in one call;
+#      "points": the point tests only)
 # (.device/warpcache: CUDA kernels precompiled here by `python bench/device_prep.py`)
 #   3. (nothing to carry):                                   bash bench/device_run.sh bench
 #   (or "profile": ncu on the ray caster and the point render, compute-sanitizer memcheck;
@@ -34,15 +35,18 @@ if has tune; then
     timeout ${TUNE_LIMIT:-150} python3 bench/tuning.py $t --json "$OUT/tune_$t.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/tune.txt"
   done
 fi
-if has tests; then
-  # the whole suite on cuda:0 (the cpu device ran it on the build machine), then the
+if has tests || has points; then
+  suite=tests
+  has tests || suite="tests/test_points_kernels.py tests/test_points.py"
+  # the whole suite (mode "points": only the point tests, for a change to the point kernels alone)
+  # on cuda:0 (the cpu device ran it on the build machine), then the
   # cross-device agreement tests with cpu and cuda:0 in one process
   t0=$(date +%s)
   CAMKERNELS_DEVICES=cuda:0 CAMKERNELS_EXAMPLES=${CAMKERNELS_EXAMPLES:-25} timeout ${TEST_LIMIT:-330} \
-    python3 -m pytest -q -p no:cacheprovider tests > "$OUT/tests.txt" 2>&1
+    python3 -m pytest -q -p no:cacheprovider $suite > "$OUT/tests.txt" 2>&1
   echo "pytest cuda:0 rc=$? in $(( $(date +%s) - t0 )) s" | tee -a "$OUT/tests.txt"
   t0=$(date +%s)
-  CAMKERNELS_DEVICES=cpu,cuda:0 timeout ${CROSS_LIMIT:-200} python3 -m pytest -q -p no:cacheprovider tests \
+  CAMKERNELS_DEVICES=cpu,cuda:0 timeout ${CROSS_LIMIT:-200} python3 -m pytest -q -p no:cacheprovider $suite \
     -k "agree or repeated or chunks or prepared" > "$OUT/tests_cross.txt" 2>&1
   echo "pytest cpu+cuda:0 agreement rc=$? in $(( $(date +%s) - t0 )) s" | tee -a "$OUT/tests_cross.txt"
   for f in tests tests_cross; do grep -E "passed|failed|error" "$OUT/$f.txt" | tail -n 2; grep -E "^FAILED|^ERROR" "$OUT/$f.txt" | head -n 15; done
