@@ -107,7 +107,8 @@ def main(argv=None) -> int:
     rows: list[dict] = []
     info = {"device": wp.get_device(dev).name, "warp": wp.__version__, "python": sys.version.split()[0],
             "machine": platform.machine(), "date": time.strftime("%Y-%m-%d"), "argv": sys.argv[1:],
-            "cpu_threads": _cpu.threads() if dev.startswith("cpu") else None}
+            "cpu_threads": _cpu.threads() if dev.startswith("cpu") else None,
+            "points_per_thread": ck.points.POINTS_PER_THREAD["cuda" if dev.startswith("cuda") else "cpu"]}
     print(info, flush=True)
 
     def sync():
