@@ -2,8 +2,7 @@
 the lent machine finds them in its kernel cache instead of compiling (device time is scarce); the
 CPU modules too.
 Run from the repository root after the last kernel change: python bench/device_prep.py
-(add --tuning for the ray caster variants of bench/tuning.py and bench/points_probe.py, and
---sweep for bench/tuning.py --sweep)"""
+(add --tuning for the ray caster variants of bench/tuning.py and bench/points_probe.py)"""
 
 import os
 import sys
@@ -35,7 +34,7 @@ if "--tuning" in sys.argv:  # the ray caster variants of bench/tuning.py, one mo
 
     import points_probe  # noqa: E402
 
-    kernels = list(tuning.raycast_variants("--sweep" in sys.argv).values())
+    kernels = list(tuning.raycast_variants().values())
     kernels += list(tuning.curvecast_variants().values())
     for mod in [k.module for k in kernels] + [points_probe]:
         for path in wp.compile_aot_module(mod, arch=90, use_ptx=False):
