@@ -188,14 +188,16 @@ def render_cap(cap: int):
 RENDER1_CAPS: dict = {}
 
 
-def render1_cap(cap: int):
-    """The library's pinhole float32 ``RENDER1`` kernel compiled with at most ``cap`` registers."""
+def render1_cap(cap: int, lazy: bool = True):
+    """The library's pinhole float32 ``RENDER1`` kernel compiled with at most ``cap`` registers
+    (lazy=False: the variant that reads every point's index from the order array)."""
     from camkernels.kernels import points as kp
 
-    if cap not in RENDER1_CAPS:
-        RENDER1_CAPS[cap] = kp._make("pinhole", wp.float32, simple=True,
-                                     module=f"points_probe_render1_cap{cap}", cuda_max_registers=cap)[1]
-    return RENDER1_CAPS[cap]
+    if (cap, lazy) not in RENDER1_CAPS:
+        RENDER1_CAPS[cap, lazy] = kp._make("pinhole", wp.float32, simple=True, lazy=lazy,
+                                           module=f"points_probe_render1_cap{cap}{'' if lazy else '_eager'}",
+                                           cuda_max_registers=cap)[1]
+    return RENDER1_CAPS[cap, lazy]
 
 
 @wp.kernel(enable_backward=False)
@@ -474,11 +476,13 @@ def main(argv=None) -> int:
         for cap in [int(c) for c in a.render1_caps.split(",") if c]:
             for per in [int(p) for p in a.per.split(",") if p] or [ck.points.POINTS_PER_THREAD[
                     "cuda" if dev.startswith("cuda") else "cpu"]["prepared"]]:
-                cases.append((f"fill keys + RENDER1 at {cap} registers, {per} points a thread ({what})",
-                              with_fill(lambda d=dp, kern=render1_cap(cap), per=per: wp.launch(
-                                  kern, dim=-(-a.n // per), inputs=[
-                                      d.points, d.order, cam0, W, H, -np.inf, np.inf, 0, a.n, per,
-                                      keys], device=dev))))
+                for lazy in (True, False):
+                    cases.append((f"fill keys + RENDER1{'' if lazy else ' (every index read)'} at {cap} "
+                                  f"registers, {per} points a thread ({what})",
+                                  with_fill(lambda d=dp, kern=render1_cap(cap, lazy), per=per: wp.launch(
+                                      kern, dim=-(-a.n // per), inputs=[
+                                          d.points, d.order, cam0, W, H, -np.inf, np.inf, 0, a.n, per,
+                                          keys], device=dev))))
         cases.append(("camkernels render_points, sorted xyz as an array (no order array)",
                       lambda p=dp.points: ck.render_points(p, cam, W, H, device=dev, as_numpy=False)))
 

@@ -89,6 +89,27 @@ def keep_smaller(keys: wp.array(dtype=wp.int64), p: int, key: wp.int64):
 
 
 @wp.func
+def original(order: wp.array(dtype=wp.int32), i: int) -> int:
+    """The caller's index of point i: ``order[i]`` for a prepared cloud, else i."""
+    if order.shape[0] > 0:
+        return order[i]
+    return i
+
+
+@wp.func
+def insert_run(keys: wp.array(dtype=wp.int64), order: wp.array(dtype=wp.int32), p: int,
+               dk: wp.int64, at: int):
+    """Slot p keeps the smaller of its key and point ``at``'s (depth key dk, index 0); the
+    index is read only when the depth can win (nothing for p < 0)."""
+    if p >= 0:
+        cur = keys[p]
+        if dk <= cur:  # the early depth test: dk's low word is 0
+            key = dk + wp.int64(original(order, at))
+            if key < cur:
+                wp.atomic_min(keys, p, key)
+
+
+@wp.func
 def disk(u: wp.float64, v: wp.float64, key: wp.int64, base: int, width: int, height: int, k: int,
          radius: wp.float64, keys: wp.array(dtype=wp.int64)):
     """Insert a key into every pixel whose centre lies within radius of (u, v)."""
@@ -124,7 +145,7 @@ def _point_loader(dtype, dim):
     return load
 
 
-def _make(kind: str, dtype, simple: bool = False, **render_options):
+def _make(kind: str, dtype, simple: bool = False, lazy: bool = True, **render_options):
     mod = KINDS[kind]
     Params, cam_from_world, img_from_cam = mod.Params, mod.cam_from_world, mod.img_from_cam
     load = _point_loader(dtype, WORLD_DIM[kind])
@@ -152,7 +173,7 @@ def _make(kind: str, dtype, simple: bool = False, **render_options):
         depth[ci, o] = r[2]
         valid[ci, o] = finite(r[0]) and finite(r[1]) and finite(r[2]) and r[2] >= near and r[2] <= far
 
-    if simple:
+    if simple and not lazy:
         @wp.kernel(enable_backward=False, **render_options)
         def render1(points: wp.array2d(dtype=dtype), order: wp.array(dtype=wp.int32), cam: Params,
                     width: int, height: int, near: wp.float64, far: wp.float64, t0: int,
@@ -178,6 +199,37 @@ def _make(kind: str, dtype, simple: bool = False, **render_options):
                     elif key < best:
                         best = key
             keep_smaller(keys, run, best)
+
+    if simple and lazy:
+        @wp.kernel(enable_backward=False, **render_options)
+        def render1(points: wp.array2d(dtype=dtype), order: wp.array(dtype=wp.int32), cam: Params,
+                    width: int, height: int, near: wp.float64, far: wp.float64, t0: int,
+                    end: int, per: int, keys: wp.array(dtype=wp.int64)):
+            """k = 1, radius 0, one camera: thread t draws points t0 + t per ... up to end,
+            keeping the nearest point of a run of points in one pixel and inserting it when the
+            run ends (consecutive points of a spatially sorted cloud share pixels); a prepared
+            cloud's index (``order``) is read only for a run's winner and for depth ties."""
+            i0 = t0 + wp.tid() * per
+            run = int(-1)  # the pixel of the current run, its smallest depth key, that point
+            near_key = EMPTY
+            at = int(-1)
+            for i in range(i0, i0 + wp.min(per, end - i0)):  # no int32 overflow near 2^31
+                r = image(cam, points, i)
+                dk = point_key(r[2], 0, near, far)  # the depth word alone (index 0)
+                p = pixel(r[0], r[1], width, height)
+                if p >= 0 and dk != EMPTY:
+                    if p != run:
+                        insert_run(keys, order, run, near_key, at)
+                        run = p
+                        near_key = dk
+                        at = i
+                    elif dk < near_key:
+                        near_key = dk
+                        at = i
+                    elif dk == near_key:
+                        if original(order, i) < original(order, at):
+                            at = i
+            insert_run(keys, order, run, near_key, at)
 
         return project, render1
 

@@ -390,6 +390,30 @@ def test_prepared_points_give_the_array_results(model, device, monkeypatch):
 
 
 @pytest.mark.parametrize("device", DEVICES)
+def test_prepared_depth_ties_in_one_run_go_to_the_lower_index(device, monkeypatch):
+    """Two points of one pixel at one depth, the higher index first in Morton order: a thread's
+    run meets the lower index second and must still keep it (the index is read on ties)."""
+    cam = ck.Orthographic(principal_point=(0.0, 0.0))  # pixel (c, r) covers [c, c + 1) x [r, r + 1)
+    n = 40
+    cx = 3.0 * np.arange(n) % 60 + 0.5
+    cy = 3.0 * (3 * np.arange(n) // 60) + 0.5
+    X = np.zeros((2 * n, 3))
+    X[0::2] = np.column_stack([cx + 0.25, cy, np.full(n, 2.0)])  # index 2k: the larger x
+    X[1::2] = np.column_stack([cx - 0.25, cy, np.full(n, 2.0)])  # index 2k + 1, sorted first
+    dp = ck.prepare_points(X.astype(np.float32), device=device)
+    order = dp.order.numpy().tolist()
+    pos = {j: p for p, j in enumerate(order)}
+    assert all(pos[2 * k + 1] + 1 == pos[2 * k] for k in range(n))  # consecutive, higher index first
+    want = reference.render_points(X.astype(np.float32), cam, 60, 6)
+    assert set(want.index[want.index >= 0].tolist()) == set(range(0, 2 * n, 2))
+    for per in (2, 4, 16):
+        for kind in ("cpu", "cuda"):
+            monkeypatch.setitem(ck.points.POINTS_PER_THREAD, kind, {"array": per, "prepared": per})
+        got = ck.render_points(dp, cam, 60, 6)
+        assert got.index.tobytes() == want.index.tobytes(), per
+
+
+@pytest.mark.parametrize("device", DEVICES)
 def test_non_finite_and_overflowing_depths_inside_the_image(device):
     """Points that land in the image with a NaN, infinite or beyond-float32 depth are never drawn,
     whatever near and far (infinite included); -0.0 draws as +0.0; arrays and prepared clouds alike."""
