@@ -97,11 +97,14 @@ def build(lower: np.ndarray, upper: np.ndarray, *, leaf_max: int = LEAF_MAX, bin
     slot = np.array([-1], np.int64)
     depth = 0
     while len(s):
+        srt = np.argsort(s)  # segments in the order of their items: while no leaf has been
+        s, e, slot = s[srt], e[srt], slot[srt]  # made, this level's items are all n in place
         k = len(s)
         size = e - s
         seg = np.repeat(np.arange(k), size)
         off = np.concatenate([[0], np.cumsum(size)[:-1]])
-        pos = s[seg] + (np.arange(len(seg)) - off[seg])
+        full = len(seg) == n
+        pos = slice(None) if full else s[seg] + (np.arange(len(seg)) - off[seg])
         c = cen[pos]
         cmin = np.minimum.reduceat(c, off)
         cmax = np.maximum.reduceat(c, off)
@@ -116,34 +119,40 @@ def build(lower: np.ndarray, upper: np.ndarray, *, leaf_max: int = LEAF_MAX, bin
                      np.where(2 * rank < size[seg], 0, bins - 1)).astype(np.int64)
         key = seg * bins + b
         srt = np.argsort(key, kind="stable")
-        order[pos] = order[pos][srt]
+        at = srt if full else pos[srt]
+        order[pos] = order[at]
         cen[pos] = c[srt]
-        ilo, ihi = plo[pos][srt], phi[pos][srt]
+        ilo, ihi = plo[at], phi[at]
         plo[pos], phi[pos] = ilo, ihi
         key = key[srt]
-        # boxes of the items up to and from each position, within its segment (the shift by the
-        # segment number restarts the running min / max at each segment, the opposite shift
-        # running backwards; inexact in the last
-        # bits, which only the cost estimate sees: the nodes' boxes are reduced exactly below)
-        shift = (seg * big)[:, None]
-        alo = np.minimum.accumulate(ilo - shift, 0) + shift
-        ahi = np.maximum.accumulate(ihi + shift, 0) - shift
-        slo = np.minimum.accumulate((ilo + shift)[::-1], 0)[::-1] - shift
-        shi = np.maximum.accumulate((ihi - shift)[::-1], 0)[::-1] + shift
-        # candidate planes: after the last item of each bin but the segment's last
-        last = np.flatnonzero(np.concatenate([key[1:] != key[:-1], [True]]))
-        cand = last[seg[last] == seg[np.minimum(last + 1, len(key) - 1)]]
-        cand = cand[cand + 1 < len(key)]
-        cs = seg[cand]
-        nl = rank[cand] + 1
+        # the (segment, bin) groups: exact boxes and the position after each
+        gs = np.flatnonzero(np.concatenate([[True], key[1:] != key[:-1]]))
+        ge = np.append(gs[1:], len(key))
+        gseg = seg[gs]
+        glo = np.minimum.reduceat(ilo, gs).astype(np.float64)
+        ghi = np.maximum.reduceat(ihi, gs).astype(np.float64)
+        # boxes of the groups up to and from each group, within its segment: the shift by the
+        # segment number restarts the running min / max at each segment (the opposite shift
+        # running backwards); inexact in the last bits, which only the cost estimate sees (the
+        # nodes' boxes are reduced exactly below)
+        shift = (gseg * big)[:, None]
+        alo = np.minimum.accumulate(glo - shift, 0) + shift
+        ahi = np.maximum.accumulate(ghi + shift, 0) - shift
+        slo = np.minimum.accumulate((glo + shift)[::-1], 0)[::-1] - shift
+        shi = np.maximum.accumulate((ghi - shift)[::-1], 0)[::-1] + shift
+        # candidate planes: after each group but its segment's last
+        cand = np.flatnonzero(gseg[:-1] == gseg[1:])
+        cs = gseg[cand]
+        nl = ge[cand] - off[cs]
         cost = _area(alo[cand], ahi[cand]) * nl + _area(slo[cand + 1], shi[cand + 1]) * (size[cs] - nl)
         best = np.full(k, np.inf)
         np.minimum.at(best, cs, cost)
-        first = np.full(k, -1, np.int64)
+        first = np.full(k, -1, np.int64)  # the level position of the left child's last item
         hit = np.flatnonzero(cost == best[cs])
         u, at = np.unique(cs[hit], return_index=True)
-        first[u] = cand[hit[at]]
-        area = _area(alo[off + size - 1], ahi[off + size - 1])
+        first[u] = ge[cand[hit[at]]] - 1
+        lastg = np.append(np.flatnonzero(gseg[:-1] != gseg[1:]), len(gs) - 1)  # each segment's
+        area = _area(alo[lastg], ahi[lastg])  # last group: the prefix is the segment's box
         with np.errstate(divide="ignore", invalid="ignore"):
             split_cost = STEP_COST + np.where(area > 0, best / area, best)
         split = (size > 1) & (first >= 0) & (depth < max_depth)
