@@ -1,6 +1,6 @@
 """Tuning run on the GPU for the choices the ray caster makes by measurement: its register cap
 and thread tile (``kernels/mesh.py`` ``RAYCAST_MAX_REGISTERS``, ``RAYCAST_TILE``) and its tree's
-leaf size (``camkernels/bvh.py`` ``LEAF_MAX``), beside two yardsticks: the library's previous
+builder settings (``camkernels/bvh.py``: leaf size, bins, step cost), beside two yardsticks: the library's previous
 caster, on Warp's ``wp.Bvh`` and its unordered ray query (exact, bit-identical), and Warp's own
 float32 ``mesh_query_ray`` on a ``wp.Mesh`` (not exact: it differs near edges), in the same tiles.
 
@@ -29,8 +29,8 @@ sys.path.insert(0, __file__.rsplit("/", 1)[0])
 LIBRARY_CAPS = [64, 72, 96, 128]
 #: Thread tiles of the library's caster tried at its register cap.
 RAYCAST_TILES = [(4, 8), (16, 4)]
-#: Largest leaves of the trees tried with the library's caster.
-LEAF_SIZES = [1, 2, 8]
+#: Builder settings of the other trees tried with the library's caster (``camkernels.bvh.build``).
+TREES = [{"leaf_max": 1}, {"leaf_max": 8, "step_cost": 2.0}, {"bins": 32}, {"bins": 8}]
 
 
 def warp_bvh_caster(regs: int, block: int):
@@ -219,17 +219,17 @@ def tune_raycast(a, dev, sync, rows) -> None:
             inputs = [wmesh.id, params, a.width, a.height, tiles, out[0], out[1]]
         record(key, lambda: wp.launch(kern, dim=total, device=dev, inputs=inputs, **block), out)  # noqa: B023
     lb, ub = dm.boxes()
-    for leaf in LEAF_SIZES:
+    for opts in TREES:
         t = time.perf_counter()
-        tree = bvh.build(lb, ub, leaf_max=leaf)
+        tree = bvh.build(lb, ub, **opts)
         build = 1e3 * (time.perf_counter() - t)
         faces = dm.valid_faces[tree.order]
         P = dm.vertices[dm.faces[faces]].reshape(len(faces), 9)
         arrs = [wp.array(P, dtype=wp.float64, device=dev), wp.array(faces.astype(np.int32), dtype=wp.int32, device=dev),
                 wp.array(tree.boxes, dtype=wp.float32, device=dev), wp.array(tree.links, dtype=wp.int32, device=dev)]
         inputs = [*arrs, *common, 0, *out]
-        print(f"leaf_max {leaf}: build {build:.0f} ms, {len(tree.boxes)} nodes, depth {tree.depth}", flush=True)
-        record(("leaf_max", leaf), lambda: wp.launch(km.RAYCAST["stage"], dim=total, device=dev,  # noqa: B023
+        print(f"tree {opts}: build {build:.0f} ms, {len(tree.boxes)} nodes, depth {tree.depth}", flush=True)
+        record(("tree", opts), lambda: wp.launch(km.RAYCAST["stage"], dim=total, device=dev,  # noqa: B023
                                                        inputs=inputs, **block), out)  # noqa: B023
 
 

@@ -34,7 +34,8 @@ class BoxTree:
         links: (nodes, 4) int32: (ref0, ref1, count0, count1); count 0: child c is node ref_c;
             count > 0: child c is the leaf of ``order[ref_c : ref_c + count_c]``.
         order: (n,) int64: the item at each leaf position.
-        depth: levels below the root of the deepest node (at most ``STACK`` - 1).
+        depth: levels below the root of the deepest node (at most ``max_depth`` - 1, so at
+            most ``STACK`` - 2 and the traversal stack holds at most ``STACK`` - 1 entries).
     """
 
     boxes: np.ndarray
@@ -59,17 +60,19 @@ def _reduce(op, x: np.ndarray, starts: np.ndarray, ends: np.ndarray):
 
 
 def build(lower: np.ndarray, upper: np.ndarray, *, leaf_max: int = LEAF_MAX, bins: int = BINS,
-          max_depth: int = STACK - 1) -> BoxTree:
+          max_depth: int = STACK - 1, step_cost: float = STEP_COST) -> BoxTree:
     """Binned-SAH BVH over the boxes ``[lower[i], upper[i]]``, level by level.
 
     Each node splits its items along the longest axis of their centroids at the best of
-    ``bins - 1`` planes by the surface-area heuristic (cost ``STEP_COST + (A_L n_L + A_R n_R) / A``
+    ``bins - 1`` planes by the surface-area heuristic (cost ``step_cost + (A_L n_L + A_R n_R) / A``
     against ``n`` for a leaf); items whose centroids coincide are split by count. A node becomes a
     leaf when it holds one item, or at most ``leaf_max`` and splitting does not pay, or at
     ``max_depth``. The root is always a node (a single item is its two children).
 
     Args:
-        lower, upper: (n, 3) float32 corners, 1 <= n <= 2^30, finite, lower <= upper.
+        lower, upper: (n, 3) float32 corners, 1 <= n <= 2^30, lower <= upper (infinite bounds
+            allowed: faces beyond the float32 range).
+        max_depth: at most ``STACK`` - 1.
     """
     lo = np.ascontiguousarray(lower, dtype=np.float32)
     hi = np.ascontiguousarray(upper, dtype=np.float32)
@@ -78,17 +81,20 @@ def build(lower: np.ndarray, upper: np.ndarray, *, leaf_max: int = LEAF_MAX, bin
         raise ValueError(f"lower, upper: (n, 3) boxes with n >= 1, got {lower.shape}, {upper.shape}")
     if n > 2**30:  # the traversal stack holds 2 node + child in an int32
         raise ValueError(f"lower, upper: at most 2**30 boxes, got {n}")
-    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo <= hi)):
-        raise ValueError("lower, upper: finite boxes with lower <= upper")
+    if not np.all(lo <= hi):  # NaN fails too
+        raise ValueError("lower, upper: boxes with lower <= upper (no NaN)")
+    if not 1 <= max_depth <= STACK - 1:
+        raise ValueError(f"max_depth must be in [1, {STACK - 1}] (the traversal stack), got {max_depth}")
     order = np.arange(n, dtype=np.int64)
-    big = 4.0 * (float(hi.max()) - float(lo.min())) + 1.0
-    # the boxes and centroids kept in the order of ``order`` (sequential reads level by level)
+    # the boxes kept in the order of ``order`` (sequential reads level by level), exact and, for
+    # the cost estimates and centroids, cut to the finite float32 range (a face beyond it has an
+    # infinite box bound)
     plo, phi = lo.copy(), hi.copy()
-    cen = 0.5 * (lo.astype(np.float64) + hi.astype(np.float64))
-    cap = max(n, 1)
-    boxes = np.zeros((cap, 12), np.float32)
-    ref = np.zeros(2 * cap, np.int64)
-    cnt = np.zeros(2 * cap, np.int64)
+    top = float(np.finfo(np.float32).max)
+    cen = 0.5 * (np.clip(lo, -top, top).astype(np.float64) + np.clip(hi, -top, top).astype(np.float64))
+    boxes = np.zeros((n, 12), np.float32)  # at most n - 1 nodes (one for a lone item)
+    ref = np.zeros(2 * n, np.int64)
+    cnt = np.zeros(2 * n, np.int64)
     nodes = 0
     deepest = 0
     # the current level's segments of ``order``: [s, e), the link slot of their parent, depth
@@ -129,13 +135,20 @@ def build(lower: np.ndarray, upper: np.ndarray, *, leaf_max: int = LEAF_MAX, bin
         gs = np.flatnonzero(np.concatenate([[True], key[1:] != key[:-1]]))
         ge = np.append(gs[1:], len(key))
         gseg = seg[gs]
-        glo = np.minimum.reduceat(ilo, gs).astype(np.float64)
-        ghi = np.maximum.reduceat(ihi, gs).astype(np.float64)
-        # boxes of the groups up to and from each group, within its segment: the shift by the
-        # segment number restarts the running min / max at each segment (the opposite shift
-        # running backwards); inexact in the last bits, which only the cost estimate sees (the
-        # nodes' boxes are reduced exactly below)
-        shift = (gseg * big)[:, None]
+        glo = np.clip(np.minimum.reduceat(ilo, gs), -top, top).astype(np.float64)
+        ghi = np.clip(np.maximum.reduceat(ihi, gs), -top, top).astype(np.float64)
+        # in units of the segment's box (costs compare within a segment, and the split cost is
+        # a ratio of areas), then the boxes of the groups up to and from each group within its
+        # segment: the shift by 4 x the segment number restarts the running min / max at each
+        # segment (the opposite shift running backwards); float64 rounding of these estimates
+        # only moves the choice of plane (the nodes' boxes are reduced exactly below)
+        first_g = np.flatnonzero(np.concatenate([[True], gseg[1:] != gseg[:-1]]))
+        base = np.minimum.reduceat(glo, first_g)
+        unit = (np.maximum.reduceat(ghi, first_g) - base).max(1)
+        unit = np.where(unit > 0, unit, 1.0)
+        glo = (glo - base[gseg]) / unit[gseg, None]
+        ghi = (ghi - base[gseg]) / unit[gseg, None]
+        shift = (4.0 * gseg)[:, None]
         alo = np.minimum.accumulate(glo - shift, 0) + shift
         ahi = np.maximum.accumulate(ghi + shift, 0) - shift
         slo = np.minimum.accumulate((glo + shift)[::-1], 0)[::-1] - shift
@@ -154,7 +167,7 @@ def build(lower: np.ndarray, upper: np.ndarray, *, leaf_max: int = LEAF_MAX, bin
         lastg = np.append(np.flatnonzero(gseg[:-1] != gseg[1:]), len(gs) - 1)  # each segment's
         area = _area(alo[lastg], ahi[lastg])  # last group: the prefix is the segment's box
         with np.errstate(divide="ignore", invalid="ignore"):
-            split_cost = STEP_COST + np.where(area > 0, best / area, best)
+            split_cost = step_cost + np.where(area > 0, best / area, best)
         split = (size > 1) & (first >= 0) & (depth < max_depth)
         split &= (size > leaf_max) | (split_cost < size)
         if depth == 0:

@@ -88,8 +88,9 @@ class DeviceMesh:
         # float32 rays are off by ~6e-8 of the scene size (start point, direction over the
         # crossing), faces by ~6e-8 of their coordinates: a 1e-6 relative pad covers both
         pad = _BOX_PAD * (1.0 + scale + extent) + (hi - lo) * _BOX_PAD
-        lo32 = np.nextafter((lo - pad).astype(np.float32), np.float32(-np.inf))
-        hi32 = np.nextafter((hi + pad).astype(np.float32), np.float32(np.inf))
+        with np.errstate(over="ignore"):  # a face beyond the float32 range: an infinite bound
+            lo32 = np.nextafter((lo - pad).astype(np.float32), np.float32(-np.inf))
+            hi32 = np.nextafter((hi + pad).astype(np.float32), np.float32(np.inf))
         return lo32, hi32
 
     def build(self, V: np.ndarray | None = None):
@@ -110,6 +111,9 @@ class DeviceMesh:
         its face index; None for a mesh without valid faces. Built on first use and kept."""
         with self._lock:
             if self._tree is None and len(self.valid_faces):
+                if len(self.valid_faces) > 2**30:
+                    raise ValueError(f"faces: the ray casters take at most 2**30 valid faces, got "
+                                     f"{len(self.valid_faces)}")
                 wp = _arrays.warp()
                 lo, hi = self.boxes()
                 t = time.perf_counter()
@@ -151,8 +155,9 @@ def prepare_mesh(vertices: Any, faces: Any = None, *, device: str | None = None,
             (V, 2) with ``dim=2`` for line-camera segment meshes.
         faces: (F, 3) integer faces ((F, 2) segments).
         device: Warp device (default "cpu").
-        bvh: BVH constructor for the ray casters: "sah" (best queries), "lbvh" (fast build on
-            GPU), "median".
+        bvh: Warp's BVH constructor for the para-perspective caster's camera-frame BVH: "sah"
+            (best queries), "lbvh" (fast build on GPU), "median". The ray casters of the other
+            models build camkernels' own tree (``camkernels.bvh``).
     """
     if faces is None and hasattr(vertices, "vertices") and hasattr(vertices, "faces"):
         vertices, faces = np.asarray(vertices.vertices), np.asarray(vertices.faces)

@@ -520,13 +520,18 @@ def _make_raycast(ray, Params, **options):
         seg = clip_to_box(O, D, span[ci, 0], span[ci, 1], box_lo, box_hi)
         s0 = seg[0]
         s1 = seg[1]
-        nd = wp.length(D)
-        if finite(O[0] + O[1] + O[2] + nd) and nd > ZERO and s0 <= s1:
-            # float32 traversal in distance from the clipped start point along the unit direction
+        m = wp.max(wp.max(wp.abs(D[0]), wp.abs(D[1])), wp.abs(D[2]))
+        if finite(O[0] + O[1] + O[2] + m) and m > ZERO and s0 <= s1:
+            # float32 traversal in distance from the clipped start point along the unit
+            # direction; |D| = nd without overflow or underflow (inf for |D| beyond float64
+            # only weakens the limit)
             start = O + s0 * D
             org = wp.vec3f(wp.float32(start[0]), wp.float32(start[1]), wp.float32(start[2]))
-            rcp = kbvh.reciprocal(wp.vec3f(wp.float32(D[0] / nd), wp.float32(D[1] / nd),
-                                           wp.float32(D[2] / nd)))
+            e = D / m
+            ne = wp.length(e)
+            nd = m * ne
+            rcp = kbvh.reciprocal(wp.vec3f(wp.float32(e[0] / ne), wp.float32(e[1] / ne),
+                                           wp.float32(e[2] / ne)))
             margin = wp.float64(1e-5) * (ONE + wp.abs(s0) + wp.abs(s1))
             maxd = wp.float32(((s1 - s0) + margin) * nd)
             stack = kbvh.Stack()  # postponed children: link slot 2 node + child

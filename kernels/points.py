@@ -200,6 +200,8 @@ def _make(kind: str, dtype, simple: bool = False, lazy: bool = True, **render_op
                         best = key
             keep_smaller(keys, run, best)
 
+        return project, render1
+
     if simple and lazy:
         @wp.kernel(enable_backward=False, **render_options)
         def render1(points: wp.array2d(dtype=dtype), order: wp.array(dtype=wp.int32), cam: Params,

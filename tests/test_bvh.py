@@ -97,6 +97,28 @@ def test_bad_boxes(bad):
         bvh.build(bad, bad)
     with pytest.raises(ValueError, match="lower <= upper"):
         bvh.build(np.ones((2, 3)), np.zeros((2, 3)))
+    for depth in (0, bvh.STACK):
+        with pytest.raises(ValueError, match="max_depth"):
+            bvh.build(np.zeros((2, 3)), np.ones((2, 3)), max_depth=depth)
+
+
+def test_infinite_bounds_and_far_outliers():
+    """Boxes of faces beyond the float32 range (infinite bounds) are allowed, and one far box
+    does not spoil the tree of the others (the costs are estimated per segment)."""
+    rng = np.random.default_rng(3)
+    c = rng.uniform(-1, 1, (5000, 3)).astype(np.float32)
+    lo, hi = c - np.float32(1e-3), c + np.float32(1e-3)
+    plain = bvh.build(lo, hi)
+    far_lo = np.vstack([lo, [[1e15, 1e15, 1e15]]]).astype(np.float32)
+    far_hi = np.vstack([hi, [[1e15 + 1e9, 1e15, 1e15]]]).astype(np.float32)
+    tree = bvh.build(far_lo, far_hi)
+    check_tree(tree, far_lo, far_hi)
+    assert tree.depth <= plain.depth + 2 and tree.links[:, 2:].max() <= bvh.LEAF_MAX
+    inf_lo = np.vstack([lo, [[-np.inf, 0, 0]]]).astype(np.float32)
+    inf_hi = np.vstack([hi, [[np.inf, 1, 1]]]).astype(np.float32)
+    tree = bvh.build(inf_lo, inf_hi)
+    check_tree(tree, inf_lo, inf_hi)
+    assert np.isinf(tree.boxes).any() and np.isfinite(tree.boxes[1:]).sum() > 0
 
 
 @pytest.mark.parametrize("device", DEVICES)
@@ -135,3 +157,25 @@ def test_axis_parallel_rays_on_box_faces(device):
     np.testing.assert_array_equal(got.face[ok], want.face[ok])
     np.testing.assert_array_equal(got.depth[ok], want.depth[ok])
     assert (got.face >= 0).all()
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_ray_caster_faces_beyond_float32_and_huge_ray_directions(device):
+    """A ground plane with vertices at +-1e39 (finite float64, infinite float32 box bounds), and
+    a pinhole with f = 1e-160 (|direction| ~ 1e160: its length must not overflow)."""
+    R, t = ck.geometry.look_at([0, -1.0, 0], [0, -0.8, 5.0])
+    cams = [ck.Pinhole.from_intrinsics(f=30, cx=20, cy=15, R=R, t=t)]
+    S = 1e39
+    meshes = [(np.array([[-S, 0.0, -S], [S, 0.0, -S], [0.0, 0.0, S], [-0.5, -3.0, -1.0],
+                         [1.5, -3.0, -1.0], [0.5, 3.0, 4.0]]), np.array([[0, 1, 2], [3, 4, 5]]))]
+    f = 1e-160
+    cams.append(ck.Pinhole.from_intrinsics(f=f, cx=20.0, cy=15.0, R=np.eye(3), t=[0.0, 0.0, 0.0]))
+    meshes.append((np.array([[-1e3, -1e3, f], [1e3, -1e3, f], [1e3, 1e3, 2 * f], [-1e3, 1e3, 2 * f]]),
+                   np.array([[0, 1, 2], [0, 2, 3]])))
+    for cam, (V, F) in zip(cams, meshes):
+        got = ck.render_mesh(V, F, cam, 40, 30, method="raycast", device=device)
+        want = reference.render_mesh(V, F, cam, 40, 30)
+        ok = ~reference.ambiguous_mesh(V, F, cam, 40, 30)
+        assert (want.face[ok] >= 0).sum() > 150
+        np.testing.assert_array_equal(got.face[ok], want.face[ok])
+        np.testing.assert_array_equal(got.depth[ok], want.depth[ok])
