@@ -57,7 +57,7 @@ if has quick; then
   timeout ${QUICK_LIMIT:-60} python3 bench/points.py --device cuda:0 --reference-max 0 --repeats 20 --n 100000000 \
     --width 1920 --height 1080 --cloud scene --baselines none --prepared --json "$OUT/points_1e8_scene.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/points_gpu.txt"
   timeout ${QUICK_LIMIT:-60} python3 bench/mesh.py --device cuda:0 --repeats 20 --reference-max 0 --faces 1000000 \
-    --width 1920 --height 1080 --json "$OUT/mesh_1e6.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/mesh_gpu.txt"
+    --width 1920 --height 1080 --bvh sah --json "$OUT/mesh_1e6.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/mesh_gpu.txt"
   timeout ${QUICK_LIMIT:-60} python3 bench/points_probe.py --device cuda:0 --n 100000000 --width 1920 --height 1080 \
     --json "$OUT/probe_1e8.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/probe_gpu.txt"
 fi
@@ -98,9 +98,10 @@ if has bench; then
     timeout 100 $P $args 2>&1 | grep -v "^Module" | tee -a "$OUT/points_gpu.txt"
   done
   M="python3 bench/mesh.py --device cuda:0 --repeats 20 --reference-max 0"
-  for args in "--faces 1000000 --width 1920 --height 1080" \
-              "--faces 100000 --width 640 --height 480" \
-              "--faces 1000000 --width 640 --height 480"; do
+  for args in "--faces 1000000 --width 1920 --height 1080 --bvh sah" \
+              "--faces 1000000 --width 1920 --height 1080 --bvh lbvh" \
+              "--faces 100000 --width 640 --height 480 --bvh sah" \
+              "--faces 1000000 --width 640 --height 480 --bvh sah"; do
     timeout 100 $M $args 2>&1 | grep -v "^Module" | tee -a "$OUT/mesh_gpu.txt"
   done
 fi

@@ -3,7 +3,7 @@
 reference timed where it can run.
 
     python bench/mesh.py --device cpu --faces 100000 --width 640 --height 480
-    python bench/mesh.py --device cuda:0 --faces 1000000 --width 1920 --height 1080
+    python bench/mesh.py --device cuda:0 --faces 1000000 --width 1920 --height 1080 --bvh sah
 
 Prints one line per measurement (median of --repeats after --warmup), --json writes them.
 Inputs stay on the device (a DeviceMesh); outputs are Warp arrays (no copy back).
@@ -71,6 +71,7 @@ def main(argv=None) -> int:
     ap.add_argument("--width", type=int, default=640)
     ap.add_argument("--height", type=int, default=480)
     ap.add_argument("--methods", default="raster,raycast")
+    ap.add_argument("--bvh", default="sah", choices=["sah", "lbvh", "median"])
     ap.add_argument("--repeats", type=int, default=10)
     ap.add_argument("--warmup", type=int, default=2)
     ap.add_argument("--reference-max", type=float, default=2e8,
@@ -95,10 +96,11 @@ def main(argv=None) -> int:
     def sync():
         wp.synchronize_device(dev)
 
-    dm = ck.prepare_mesh(V, F, device=dev)
-    dm.tree()
-    print(f"BVH build (binned SAH, on the host, {len(F)} faces): {dm.bvh_build_ms:.1f} ms", flush=True)
-    rows.append({"what": "bvh build", "ms": dm.bvh_build_ms, "faces": len(F)})
+    dm = ck.prepare_mesh(V, F, device=dev, bvh=a.bvh)
+    dm.build()  # a first build, discarded: warms up the builder
+    dm.bvh()
+    print(f"BVH build ({a.bvh}, {len(F)} faces): {dm.bvh_build_ms:.1f} ms", flush=True)
+    rows.append({"what": f"bvh build {a.bvh}", "ms": dm.bvh_build_ms, "faces": len(F)})
     pixels = a.width * a.height
     for method in [m.strip() for m in a.methods.split(",") if m.strip()]:
         t = timed(lambda: ck.render_mesh(dm, None, cam, a.width, a.height, method=method,

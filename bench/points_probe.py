@@ -189,8 +189,8 @@ RENDER1_CAPS: dict = {}
 
 
 def render1_cap(cap: int, lazy: bool = True):
-    """The library's pinhole float32 ``RENDER1`` kernel compiled with at most ``cap`` registers
-    (lazy=False: the variant that reads every point's index from the order array)."""
+    """The library's pinhole float32 ``RENDER1_PREPARED`` kernel compiled with at most ``cap``
+    registers (lazy=False: ``RENDER1``, which reads every point's index from the order array)."""
     from camkernels.kernels import points as kp
 
     if (cap, lazy) not in RENDER1_CAPS:

@@ -1,8 +1,8 @@
 """Tuning run on the GPU for the choices the ray caster makes by measurement: its register cap
-and thread tile (``kernels/mesh.py`` ``RAYCAST_MAX_REGISTERS``, ``RAYCAST_TILE``) and its tree's
-builder settings (``camkernels/bvh.py``: leaf size, bins, step cost), beside two yardsticks: the library's previous
-caster, on Warp's ``wp.Bvh`` and its unordered ray query (exact, bit-identical), and Warp's own
-float32 ``mesh_query_ray`` on a ``wp.Mesh`` (not exact: it differs near edges), in the same tiles.
+and thread tile (``kernels/mesh.py`` ``RAYCAST_MAX_REGISTERS``, ``RAYCAST_TILE``), beside two
+yardsticks: the caster on camkernels' own tree (bench/own_bvh.py: nearest-child-first traversal,
+exact, bit-identical; several builder settings) and Warp's own float32 ``mesh_query_ray`` on a
+``wp.Mesh`` (not exact: it differs near edges), in the same tiles.
 
     python bench/tuning.py raycast --device cuda:0 --faces 1000000 --width 1920 --height 1080
     python bench/tuning.py curvecast ...   (the para-perspective curve caster's variants)
@@ -26,64 +26,13 @@ import numpy as np
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
 
 #: Register caps of the library's caster tried in its tiles and blocks.
-LIBRARY_CAPS = [64, 72, 96, 128]
+LIBRARY_CAPS = [72, 96]
 #: Thread tiles of the library's caster tried at its register cap.
-RAYCAST_TILES = [(4, 8), (16, 4)]
-#: Builder settings of the other trees tried with the library's caster (``camkernels.bvh.build``).
-TREES = [{"leaf_max": 1}, {"leaf_max": 8, "step_cost": 2.0}, {"bins": 32}, {"bins": 8}]
-
-
-def warp_bvh_caster(regs: int, block: int):
-    """The library's caster before its own tree (module ``raycast_3dfeef5``): Warp's ``wp.Bvh``
-    over the same face boxes and its unordered ray query (``bvh_query_next``), float64 tests on
-    packed rows in BVH-item order."""
-    import warp as wp
-
-    from camkernels.kernels import mesh as km
-
-    @wp.kernel(enable_backward=False, module="unique", cuda_max_registers=regs,
-               module_options={"fuse_fp": False, "block_dim": block})
-    def raycast_warp_bvh(rows: wp.array2d(dtype=wp.float64), items: wp.array(dtype=wp.int32),
-                         bvh: wp.uint64, cams: wp.array(dtype=km.RayStage), span: wp.array2d(dtype=wp.float64),
-                         box_lo: wp.vec3d, box_hi: wp.vec3d, width: int, height: int, near: wp.float64,
-                         far: wp.float64, lo: wp.float64, hi: wp.float64, cull: int, tiles: wp.vec4i,
-                         depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
-                         bary: wp.array2d(dtype=wp.float32)):
-        """The nearest exact hit of the pixel's ray over Warp's BVH."""
-        p = km.tile_pixel(wp.tid(), tiles, width, height)
-        if p[1] < 0:
-            return
-        i = p[1] * width + p[2]
-        rd = km.ray_from_stage(cams[0], wp.float64(p[2]) + wp.float64(0.5), wp.float64(p[1]) + wp.float64(0.5))
-        O = wp.vec3d(rd[0, 0], rd[0, 1], rd[0, 2])
-        D = wp.vec3d(rd[1, 0], rd[1, 1], rd[1, 2])
-        best = wp.int64(km.EMPTY)
-        won = int(-1)
-        bb = wp.vec3d(km.ZERO, km.ZERO, km.ZERO)
-        seg = km.clip_to_box(O, D, span[0, 0], span[0, 1], box_lo, box_hi)
-        s0 = seg[0]
-        s1 = seg[1]
-        if km.finite(O[0] + O[1] + O[2] + D[0] + D[1] + D[2]) and s0 <= s1:
-            start = O + s0 * D
-            margin = wp.float64(1e-5) * (km.ONE + wp.abs(s0) + wp.abs(s1))
-            maxd = wp.float32((s1 - s0) + margin)
-            query = wp.bvh_query_ray(bvh, wp.vec3f(wp.float32(start[0]), wp.float32(start[1]), wp.float32(start[2])),
-                                     wp.vec3f(wp.float32(D[0]), wp.float32(D[1]), wp.float32(D[2])))
-            item = int(0)
-            while wp.bvh_query_next(query, item, maxd):
-                h = km.row_hit(O, D, rows, item, cull)
-                if km.accept(h[0], lo, hi, near, far):
-                    key = km.hit_key(h[0], items[item])
-                    if key < best:
-                        best = key
-                        won = item
-                        maxd = wp.float32((h[0] - s0) + margin)
-            if won >= 0:
-                h = km.row_hit(O, D, rows, won, cull)
-                bb = wp.vec3d(h[1], h[2], h[3])
-        km.write_hit(i, best, bb, depth, face, bary)
-
-    return raycast_warp_bvh
+RAYCAST_TILES = [(4, 8)]
+#: Register caps of the own-tree caster, and builder settings of the trees it is tried on
+#: (``own_bvh.build``; the first: the defaults).
+OWN_CAPS = [80, 96]
+TREES = [{}, {"leaf_max": 8, "step_cost": 2.0}]
 
 
 def bare_caster(block: int):
@@ -119,12 +68,15 @@ def raycast_variants() -> dict:
     """The ray-caster kernels (pinhole family) compared, each in a module of its own."""
     from camkernels.kernels import mesh as km
 
+    import own_bvh
+
     out = {}
     for regs in LIBRARY_CAPS:
         out["library", regs] = km._make_raycast(
             km.ray_from_stage, km.RayStage, module="unique", cuda_max_registers=regs,
             module_options={"fuse_fp": False, "block_dim": km.RAYCAST_BLOCK_DIM})
-    out["warp_bvh", 80] = warp_bvh_caster(80, km.RAYCAST_BLOCK_DIM)
+    for regs in OWN_CAPS:
+        out["own_tree", regs] = own_bvh.own_tree_caster(regs, km.RAYCAST_BLOCK_DIM)
     out["bare", 128] = bare_caster(128)
     return out
 
@@ -151,20 +103,21 @@ def gpu_ms(fn, repeats: int, sync) -> tuple[float, float, dict]:
 
 
 def tune_raycast(a, dev, sync, rows) -> None:
-    """The library's render, its kernel at other register caps, tiles and leaf sizes, and the
-    yardsticks, each checked bit for bit against the library's render (the bare query: counted)."""
+    """The library's render, its kernel at other register caps and tiles, and the yardsticks,
+    each checked bit for bit against the library's render (the bare query: counted)."""
     import warp as wp
 
     import camkernels as ck
-    from camkernels import bvh
     from camkernels.kernels import mesh as km
     from mesh import camera, height_field
 
+    import own_bvh
+
     V, F = height_field(a.faces)
     cam = camera(a.width, a.height)
-    dm = ck.prepare_mesh(V, F, device=dev)
-    dm.tree()
-    print(f"tree build {dm.bvh_build_ms:.0f} ms", flush=True)
+    dm = ck.prepare_mesh(V, F, device=dev, bvh="sah")
+    bvh, items = dm.bvh()
+    print(f"Warp SAH BVH build {dm.bvh_build_ms:.0f} ms", flush=True)
     want = ck.render_mesh(dm, None, cam, a.width, a.height, method="raycast")
 
     def record(what, fn, out):
@@ -198,39 +151,31 @@ def tune_raycast(a, dev, sync, rows) -> None:
     n = a.width * a.height
     out = (wp.empty(n, dtype=wp.float32, device=dev), wp.empty(n, dtype=wp.int64, device=dev),
            wp.empty((n, 3), dtype=wp.float32, device=dev))
-    common = [params, span, box[0], box[1], a.width, a.height, args.near, args.far, lo, hi, 0, tiles]
+    common = [params, span, box[0], box[1], a.width, a.height, args.near, args.far, lo, hi, 0, tiles, 0, *out]
     block = {"block_dim": km.RAYCAST_BLOCK_DIM} if dev.startswith("cuda") else {}
-    variants = raycast_variants()
-    for key, kern in variants.items():
-        if key[0] == "library":
-            inputs = [*dm.tree(), *common, 0, *out]
-        elif key[0] == "warp_bvh":
-            lb, ub = dm.boxes()
-            wbvh = wp.Bvh(wp.array(lb, dtype=wp.vec3f, device=dev), wp.array(ub, dtype=wp.vec3f, device=dev),
-                          constructor="sah")
-            P = dm.vertices[dm.faces[dm.valid_faces]].reshape(len(dm.valid_faces), 9)
-            inputs = [wp.array(P, dtype=wp.float64, device=dev),
-                      wp.array(dm.valid_faces.astype(np.int32), dtype=wp.int32, device=dev),
-                      wp.uint64(wbvh.id), *common, *out]
-        else:
-            wmesh = wp.Mesh(points=wp.array(dm.vertices, dtype=wp.vec3f, device=dev),
-                            indices=wp.array(dm.faces.astype(np.int32).ravel(), dtype=wp.int32, device=dev),
-                            bvh_constructor="sah")
-            inputs = [wmesh.id, params, a.width, a.height, tiles, out[0], out[1]]
-        record(key, lambda: wp.launch(kern, dim=total, device=dev, inputs=inputs, **block), out)  # noqa: B023
     lb, ub = dm.boxes()
+    trees = []
     for opts in TREES:
         t = time.perf_counter()
-        tree = bvh.build(lb, ub, **opts)
-        build = 1e3 * (time.perf_counter() - t)
-        faces = dm.valid_faces[tree.order]
-        P = dm.vertices[dm.faces[faces]].reshape(len(faces), 9)
-        arrs = [wp.array(P, dtype=wp.float64, device=dev), wp.array(faces.astype(np.int32), dtype=wp.int32, device=dev),
-                wp.array(tree.boxes, dtype=wp.float32, device=dev), wp.array(tree.links, dtype=wp.int32, device=dev)]
-        inputs = [*arrs, *common, 0, *out]
-        print(f"tree {opts}: build {build:.0f} ms, {len(tree.boxes)} nodes, depth {tree.depth}", flush=True)
-        record(("tree", opts), lambda: wp.launch(km.RAYCAST["stage"], dim=total, device=dev,  # noqa: B023
-                                                       inputs=inputs, **block), out)  # noqa: B023
+        tree = own_bvh.build(lb, ub, **opts)
+        print(f"own tree {opts}: build {1e3 * (time.perf_counter() - t):.0f} ms, {len(tree.boxes)} nodes, "
+              f"depth {tree.depth}", flush=True)
+        trees.append((opts, own_bvh.upload(dm, tree)))
+    wmesh = None
+    for key, kern in raycast_variants().items():
+        runs = []
+        if key[0] == "library":
+            runs.append((key, [dm.rows(), items, wp.uint64(bvh.id), *common]))
+        elif key[0] == "own_tree":
+            runs += [((*key, str(opts)), [*arrays, *common]) for opts, arrays in trees]
+        else:
+            if wmesh is None:
+                wmesh = wp.Mesh(points=wp.array(dm.vertices, dtype=wp.vec3f, device=dev),
+                                indices=wp.array(dm.faces.astype(np.int32).ravel(), dtype=wp.int32, device=dev),
+                                bvh_constructor="sah")
+            runs.append((key, [wmesh.id, params, a.width, a.height, tiles, out[0], out[1]]))
+        for what, inputs in runs:
+            record(what, lambda: wp.launch(kern, dim=total, device=dev, inputs=inputs, **block), out)  # noqa: B023
 
 
 #: Para-perspective curve caster variants: (registers cap or None, block_dim, thread tiles or None).

@@ -11,7 +11,6 @@ from typing import Any
 import numpy as np
 
 from . import _arrays, _checks, _cpu, _render_args
-from . import bvh as _bvh
 from .cameras.base import Camera, apply_linear
 from .cameras.paraperspective import ParaPerspective
 from .reference.mesh import mesh_arrays
@@ -69,7 +68,8 @@ class DeviceMesh:
         #: Size of the scene: the float32 rounding of rays crossing it is relative to this.
         self.extent = float(max(np.abs(used).max(initial=0.0),
                                 np.ptp(used, axis=0).max(initial=0.0) if len(used) else 0.0))
-        self._tree = None
+        self._bvh = None
+        self._rows = None
         self._frame = None  # (key, frame data) of the last camera-frame BVH (para-perspective)
         self._lock = threading.Lock()  # threads sharing the mesh build each of these once
         self.bvh_build_ms: float | None = None
@@ -105,29 +105,14 @@ class DeviceMesh:
         items = wp.array(self.valid_faces.astype(np.int32), dtype=wp.int32, device=self.device)
         return bvh, items, ms
 
-    def tree(self):
-        """The ray casters' world-space BVH (``camkernels.bvh``) as Warp arrays: (rows, items,
-        boxes, links), rows[r] the float64 primitive at leaf position r (``rows``) and items[r]
-        its face index; None for a mesh without valid faces. Built on first use and kept."""
+    def bvh(self):
+        """The world-space BVH over the valid faces and the map from its items to face indices."""
         with self._lock:
-            if self._tree is None and len(self.valid_faces):
-                if len(self.valid_faces) > 2**30:
-                    raise ValueError(f"faces: the ray casters take at most 2**30 valid faces, got "
-                                     f"{len(self.valid_faces)}")
-                wp = _arrays.warp()
-                lo, hi = self.boxes()
-                t = time.perf_counter()
-                tree = _bvh.build(lo, hi)
-                self.bvh_build_ms = 1e3 * (time.perf_counter() - t)
-                faces = self.valid_faces[tree.order]
-                width = self.faces.shape[1] * self.world_dim
-                P = self.vertices[self.faces[faces]].reshape(len(faces), width)
-                dev = self.device
-                self._tree = (wp.array(P, dtype=wp.float64, device=dev),
-                              wp.array(faces.astype(np.int32), dtype=wp.int32, device=dev),
-                              wp.array(tree.boxes, dtype=wp.float32, device=dev),
-                              wp.array(tree.links, dtype=wp.int32, device=dev))
-            return self._tree
+            if self._bvh is None:
+                bvh, items, ms = self.build()
+                self._bvh = (bvh, items)
+                self.bvh_build_ms = ms
+            return self._bvh
 
     def frame_bvh(self, A: np.ndarray):
         """(vertices A (X, 1) as a float64 Warp array, their largest |coordinate|, BVH, items) for
@@ -145,6 +130,19 @@ class DeviceMesh:
                 entry = self._frame = (key, data)
             return entry[1]
 
+    def rows(self):
+        """(items, 9) float64 Warp array: BVH item r's triangle (X0, X1, X2) in one row, so the
+        ray casters read a candidate in one load (2D segments: (items, 4), (X0, X1); one row of
+        zeros for a mesh without valid faces)."""
+        with self._lock:
+            if self._rows is None:
+                wp = _arrays.warp()
+                width = self.faces.shape[1] * self.world_dim
+                P = self.vertices[self.faces[self.valid_faces]].reshape(len(self.valid_faces), width)
+                self._rows = wp.array(P if len(P) else np.zeros((1, width)), dtype=wp.float64,
+                                      device=self.device)
+            return self._rows
+
 
 def prepare_mesh(vertices: Any, faces: Any = None, *, device: str | None = None,
                  bvh: str = "sah", dim: int = 3) -> DeviceMesh:
@@ -155,9 +153,8 @@ def prepare_mesh(vertices: Any, faces: Any = None, *, device: str | None = None,
             (V, 2) with ``dim=2`` for line-camera segment meshes.
         faces: (F, 3) integer faces ((F, 2) segments).
         device: Warp device (default "cpu").
-        bvh: Warp's BVH constructor for the para-perspective caster's camera-frame BVH: "sah"
-            (best queries), "lbvh" (fast build on GPU), "median". The ray casters of the other
-            models build camkernels' own tree (``camkernels.bvh``).
+        bvh: BVH constructor for the ray casters: "sah" (best queries), "lbvh" (fast build on
+            GPU), "median".
     """
     if faces is None and hasattr(vertices, "vertices") and hasattr(vertices, "faces"):
         vertices, faces = np.asarray(vertices.vertices), np.asarray(vertices.faces)
@@ -370,11 +367,12 @@ def _raycast(mesh: DeviceMesh, cams, args, cull, empty_mesh, depth, face, bary) 
     km = _kernels()
     dev = mesh.device
     m, H, W = len(cams), args.height, args.width
-    tree = mesh.tree()
-    if tree is None:  # no valid face: every ray misses (an empty span), the arrays are dummies
-        z = wp.zeros((1, 1), dtype=wp.float64, device=dev)
-        tree = (z, wp.zeros(1, dtype=wp.int32, device=dev), wp.zeros((1, 12), dtype=wp.float32, device=dev),
-                wp.zeros((1, 4), dtype=wp.int32, device=dev))
+    if empty_mesh:
+        bvh_id, items = 0, wp.zeros(1, dtype=wp.int32, device=dev)
+    else:
+        bvh, items = mesh.bvh()
+        bvh_id = bvh.id
+    rows = mesh.rows()
     which, params = _ray_params(cams, dev)
     lo, hi = cams[0].depth_domain
     box = _ray_box(mesh)
@@ -382,8 +380,9 @@ def _raycast(mesh: DeviceMesh, cams, args, cull, empty_mesh, depth, face, bary) 
     tiles, total = _ray_tiles(m, W, H)
     block = {"block_dim": km.RAYCAST_BLOCK_DIM} if dev.startswith("cuda") else {}
     _cpu.run([partial(wp.launch, km.RAYCAST[which], dim=b - a,
-                      inputs=[*tree, params, span_arr, box[0], box[1], W, H, args.near, args.far,
-                              lo, hi, int(cull), tiles, a, depth, face, bary], device=dev, **block)
+                      inputs=[rows, items, wp.uint64(bvh_id), params, span_arr, box[0],
+                              box[1], W, H, args.near, args.far, lo, hi, int(cull), tiles, a,
+                              depth, face, bary], device=dev, **block)
               for a, b in _cpu.ranges(total, dev, min_work=_cpu.MIN_WORK // 8)],
              [km.RAYCAST[which].module], dev)
 

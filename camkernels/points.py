@@ -333,7 +333,8 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
         kind = args.cameras[0].kind, arr.dtype
         if args.k == 1 and args.radius == 0.0 and m == 1:  # RENDER1: one camera
             per = POINTS_PER_THREAD[_device_kind(dev)]["array" if order is None else "prepared"]
-            launches = [partial(wp.launch, kp.RENDER1[kind], dim=-(-(b - a) // per),
+            kern = kp.RENDER1[kind] if order is None else kp.RENDER1_PREPARED[kind]
+            launches = [partial(wp.launch, kern, dim=-(-(b - a) // per),
                                 inputs=[arr, perm, cam0, args.width, args.height, args.near,
                                         args.far, a, b, per, buf], device=dev)
                         for (a, b), buf in zip(parts, bufs)]

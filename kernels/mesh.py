@@ -17,7 +17,6 @@ shrinks as hits are found.
 
 import warp as wp
 
-from . import bvh as kbvh
 from .cameras import paraperspective as kpara
 from .keys import EMPTY, ONE, ZERO, depth_key, finite, key_depth, key_index
 
@@ -495,11 +494,10 @@ def clip_to_box(O: wp.vec3d, D: wp.vec3d, s0: wp.float64, s1: wp.float64, box_lo
 
 
 def _make_raycast(ray, Params, **options):
-    # rows[r] is leaf position r's primitive, face items[r]; the winner's barycentrics are
+    # rows[r] is BVH item r's primitive, face items[r]; the winner's barycentrics are
     # recomputed after the traversal (same test, same numbers) so the loop carries one key.
     @wp.kernel(enable_backward=False, **options)
-    def raycast(rows: wp.array2d(dtype=wp.float64), items: wp.array(dtype=wp.int32),
-                boxes: wp.array2d(dtype=wp.float32), links: wp.array2d(dtype=wp.int32),
+    def raycast(rows: wp.array2d(dtype=wp.float64), items: wp.array(dtype=wp.int32), bvh: wp.uint64,
                 cams: wp.array(dtype=Params), span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d,
                 box_hi: wp.vec3d, width: int, height: int, near: wp.float64,
                 far: wp.float64, lo: wp.float64, hi: wp.float64, cull: int, tiles: wp.vec4i,
@@ -520,66 +518,21 @@ def _make_raycast(ray, Params, **options):
         seg = clip_to_box(O, D, span[ci, 0], span[ci, 1], box_lo, box_hi)
         s0 = seg[0]
         s1 = seg[1]
-        m = wp.max(wp.max(wp.abs(D[0]), wp.abs(D[1])), wp.abs(D[2]))
-        if finite(O[0] + O[1] + O[2] + m) and m > ZERO and s0 <= s1:
-            # float32 traversal in distance from the clipped start point along the unit
-            # direction; |D| = nd without overflow or underflow (inf for |D| beyond float64
-            # only weakens the limit)
+        if finite(O[0] + O[1] + O[2] + D[0] + D[1] + D[2]) and s0 <= s1:
             start = O + s0 * D
-            org = wp.vec3f(wp.float32(start[0]), wp.float32(start[1]), wp.float32(start[2]))
-            e = D / m
-            ne = wp.length(e)
-            nd = m * ne
-            rcp = kbvh.reciprocal(wp.vec3f(wp.float32(e[0] / ne), wp.float32(e[1] / ne),
-                                           wp.float32(e[2] / ne)))
             margin = wp.float64(1e-5) * (ONE + wp.abs(s0) + wp.abs(s1))
-            maxd = wp.float32(((s1 - s0) + margin) * nd)
-            stack = kbvh.Stack()  # postponed children: link slot 2 node + child
-            sp = int(0)
-            cur = int(0)  # the current child: node cur (cnt 0) or the leaf rows [cur, cur + cnt)
-            cnt = int(0)
-            go = int(1)
-            while go != 0:
-                nxt = int(0)
-                if cnt > 0:
-                    for r in range(cur, cur + cnt):
-                        h = row_hit(O, D, rows, r, cull)
-                        if accept(h[0], lo, hi, near, far):
-                            key = hit_key(h[0], items[r])
-                            if key < best:
-                                best = key
-                                won = r
-                                maxd = wp.min(maxd, wp.float32(((h[0] - s0) + margin) * nd))
-                else:
-                    a = kbvh.child_span(boxes, cur, 0, org, rcp)
-                    b = kbvh.child_span(boxes, cur, 1, org, rcp)
-                    h0 = a[0] <= a[1] and a[0] <= maxd
-                    h1 = b[0] <= b[1] and b[0] <= maxd
-                    c = int(-1)  # the child taken next
-                    if h0 and h1:
-                        c = int(0)
-                        if b[0] < a[0]:
-                            c = int(1)
-                        stack[sp] = 2 * cur + 1 - c  # the farther child, for later
-                        sp += 1
-                    elif h0:
-                        c = int(0)
-                    elif h1:
-                        c = int(1)
-                    if c >= 0:
-                        cnt = links[cur, 2 + c]
-                        cur = links[cur, c]
-                        nxt = 1
-                if nxt == 0:  # pop the nearest postponed child still within the limit
-                    go = int(0)
-                    while go == 0 and sp > 0:
-                        sp -= 1
-                        j = stack[sp] / 2
-                        cj = stack[sp] - 2 * j
-                        if kbvh.child_span(boxes, j, cj, org, rcp)[0] <= maxd:
-                            cur = links[j, cj]
-                            cnt = links[j, 2 + cj]
-                            go = int(1)
+            maxd = wp.float32((s1 - s0) + margin)
+            query = wp.bvh_query_ray(bvh, wp.vec3f(wp.float32(start[0]), wp.float32(start[1]), wp.float32(start[2])),
+                                     wp.vec3f(wp.float32(D[0]), wp.float32(D[1]), wp.float32(D[2])))
+            item = int(0)
+            while wp.bvh_query_next(query, item, maxd):
+                h = row_hit(O, D, rows, item, cull)
+                if accept(h[0], lo, hi, near, far):
+                    key = hit_key(h[0], items[item])
+                    if key < best:
+                        best = key
+                        won = item
+                        maxd = wp.float32((h[0] - s0) + margin)
             if won >= 0:
                 h = row_hit(O, D, rows, won, cull)
                 bb = wp.vec3d(h[1], h[2], h[3])

@@ -145,7 +145,7 @@ def _point_loader(dtype, dim):
     return load
 
 
-def _make(kind: str, dtype, simple: bool = False, lazy: bool = True, **render_options):
+def _make(kind: str, dtype, simple: bool = False, lazy: bool = False, **render_options):
     mod = KINDS[kind]
     Params, cam_from_world, img_from_cam = mod.Params, mod.cam_from_world, mod.img_from_cam
     load = _point_loader(dtype, WORLD_DIM[kind])
@@ -329,20 +329,31 @@ RENDER_MAX_REGISTERS = 40
 #: a prepared cloud, 4 points a thread: 0.792 against 0.803 ms, bench/RESULTS.md); the affine ones
 #: fit; the pushbroom ones would spill 32 bytes, and the other kinds' keep 16-24 bytes at 40.
 RENDER1_MAX_REGISTERS = {"pinhole": 32, "affine": 32}
+#: The register cap of the ``RENDER1_PREPARED`` kernels: at 32 the pinhole kernel keeps a 32-byte
+#: stack frame and runs slower than the index-reading ``RENDER1`` (H100, 10^8 prepared points into
+#: 1920 x 1080, key fill included: 0.802 against 0.784 ms), at 40 none and runs fastest (0.724 ms;
+#: the scene cloud 0.695 against 0.746 ms; bench/RESULTS.md).
+RENDER1_PREPARED_MAX_REGISTERS = 40
 PROJECT = {}
 RENDER = {}
 #: The render kernels specialised for one camera, k = 1 and radius 0 (the common case): no
-#: k-buffer, disk or batch code, and a run of ``per`` consecutive points a thread.
+#: k-buffer, disk or batch code, and a run of ``per`` consecutive points a thread. ``RENDER1``
+#: for arrays (it reads ``order`` for every point when given one), ``RENDER1_PREPARED`` for
+#: prepared clouds (it reads ``order`` only for a run's nearest point that passes the early depth
+#: test, and on depth ties).
 RENDER1 = {}
+RENDER1_PREPARED = {}
 MORTON = {}
 GATHER = {}
 for _dt in (wp.float32, wp.float64):
     for _kind in KINDS:
         PROJECT[_kind, _dt], RENDER[_kind, _dt] = _make(_kind, _dt,
                                                         cuda_max_registers=RENDER_MAX_REGISTERS)
-        RENDER1[_kind, _dt] = _make(_kind, _dt, simple=True,
+        RENDER1[_kind, _dt] = _make(_kind, _dt, simple=True, lazy=False,
                                     cuda_max_registers=RENDER1_MAX_REGISTERS.get(
                                         _kind, RENDER_MAX_REGISTERS))[1]
+        RENDER1_PREPARED[_kind, _dt] = _make(_kind, _dt, simple=True, lazy=True,
+                                             cuda_max_registers=RENDER1_PREPARED_MAX_REGISTERS)[1]
     MORTON[_dt], GATHER[_dt] = _make_sorting(_dt)
 
 

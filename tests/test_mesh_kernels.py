@@ -428,3 +428,45 @@ def test_paraperspective_frame_bvh_follows_the_camera(device):
     got = ck.render_mesh(dm, None, c3, 32, 24, method="raycast", device=device)
     ok = ~reference.ambiguous_mesh(V, F, c3, 32, 24)
     np.testing.assert_array_equal(got.face[ok], reference.render_mesh(V, F, c3, 32, 24).face[ok])
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_axis_parallel_rays_on_box_faces(device):
+    """An orthographic camera looking along +z through a grid whose face boxes start and end
+    exactly on the rays' x and y (direction components exactly 0)."""
+    cam = ck.Orthographic(principal_point=(0.0, 0.0))  # pixel centre (c + 0.5, r + 0.5): the ray x, y
+    n = 12
+    xs = np.arange(n + 1) * 0.5
+    X, Y = np.meshgrid(xs, xs)
+    Z = 3.0 + 0.1 * np.sin(X + 2 * Y)
+    V = np.column_stack([X.ravel(), Y.ravel(), Z.ravel()])
+    a = (np.arange(n)[:, None] * (n + 1) + np.arange(n)).ravel()
+    F = np.concatenate([np.column_stack([a, a + 1, a + n + 2]), np.column_stack([a, a + n + 2, a + n + 1])])
+    got = ck.render_mesh(V, F, cam, 6, 6, method="raycast", device=device)
+    want = reference.render_mesh(V, F, cam, 6, 6)
+    ok = ~reference.ambiguous_mesh(V, F, cam, 6, 6)
+    np.testing.assert_array_equal(got.face[ok], want.face[ok])
+    np.testing.assert_array_equal(got.depth[ok], want.depth[ok])
+    assert (got.face >= 0).all()
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_ray_caster_faces_beyond_float32_and_huge_ray_directions(device):
+    """A ground plane with vertices at +-1e39 (finite float64, infinite float32 box bounds), and
+    a pinhole with f = 1e-160 (|direction| ~ 1e160: its length must not overflow)."""
+    R, t = ck.geometry.look_at([0, -1.0, 0], [0, -0.8, 5.0])
+    cams = [ck.Pinhole.from_intrinsics(f=30, cx=20, cy=15, R=R, t=t)]
+    S = 1e39
+    meshes = [(np.array([[-S, 0.0, -S], [S, 0.0, -S], [0.0, 0.0, S], [-0.5, -3.0, -1.0],
+                         [1.5, -3.0, -1.0], [0.5, 3.0, 4.0]]), np.array([[0, 1, 2], [3, 4, 5]]))]
+    f = 1e-160
+    cams.append(ck.Pinhole.from_intrinsics(f=f, cx=20.0, cy=15.0, R=np.eye(3), t=[0.0, 0.0, 0.0]))
+    meshes.append((np.array([[-1e3, -1e3, f], [1e3, -1e3, f], [1e3, 1e3, 2 * f], [-1e3, 1e3, 2 * f]]),
+                   np.array([[0, 1, 2], [0, 2, 3]])))
+    for cam, (V, F) in zip(cams, meshes):
+        got = ck.render_mesh(V, F, cam, 40, 30, method="raycast", device=device)
+        want = reference.render_mesh(V, F, cam, 40, 30)
+        ok = ~reference.ambiguous_mesh(V, F, cam, 40, 30)
+        assert (want.face[ok] >= 0).sum() > 150
+        np.testing.assert_array_equal(got.face[ok], want.face[ok])
+        np.testing.assert_array_equal(got.depth[ok], want.depth[ok])

@@ -160,9 +160,10 @@ def test_no_write_outside_the_buffers(device):
                                   inputs=[pts, perm, kc.pinhole.params(cam), cams, W, H, k, radius,
                                           -np.inf, np.inf, 0, keys], device=device)
                     for a, b in ([] if per is None else [(0, cut), (cut, len(X))] if cut else [(0, len(X))]):
-                        wp.launch(kp.RENDER1["pinhole", wp.float64], dim=-(-(b - a) // per),
-                                  inputs=[pts, perm, kc.pinhole.params(cam), W, H, -np.inf, np.inf,
-                                          a, b, per, keys], device=device)
+                        for family in (kp.RENDER1, kp.RENDER1_PREPARED):
+                            wp.launch(family["pinhole", wp.float64], dim=-(-(b - a) // per),
+                                      inputs=[pts, perm, kc.pinhole.params(cam), W, H, -np.inf, np.inf,
+                                              a, b, per, keys], device=device)
                     big_np = big.numpy()
                     assert (big_np[:pad] == 12345).all() and (big_np[pad + n_slots:] == 12345).all()
                     if first is None:
@@ -183,9 +184,10 @@ def test_runs_of_points_near_the_int32_limit(device):
     n = 2**31 - 1
     pts = wp.array(ptr=base.ptr, dtype=wp.float64, shape=(n, 3), strides=(0, 8), device=device)
     keys = kp.empty_keys(35, device)
-    for t0, per in ((n - 1, 1), (n - 1, 2), (n - 1, 4), (n - 3, 4), (n - 5, 4), (n - 7, 3)):
+    for (t0, per), family in itertools.product(((n - 1, 1), (n - 1, 2), (n - 1, 4), (n - 3, 4), (n - 5, 4),
+                                                (n - 7, 3)), (kp.RENDER1, kp.RENDER1_PREPARED)):
         keys.fill_(int(np.iinfo(np.int64).max))
-        wp.launch(kp.RENDER1["pinhole", wp.float64], dim=-(-(n - t0) // per),
+        wp.launch(family["pinhole", wp.float64], dim=-(-(n - t0) // per),
                   inputs=[pts, wp.empty(0, dtype=wp.int32, device=device), kc.pinhole.params(cam), 7,
                           5, -np.inf, np.inf, t0, n, per, keys], device=device)
         drawn = keys.numpy()[keys.numpy() != np.iinfo(np.int64).max]

@@ -1,18 +1,22 @@
-"""The ray casters' bounding-volume hierarchy: a binary tree over float32 boxes, built on the host
-by binned surface-area heuristic, laid out for a nearest-child-first traversal (``kernels/bvh.py``).
+"""An experiment kept for the next attempt at the ray caster's budget (bench/RESULTS.md, session
+of 2026-12-12 12:32 UTC): camkernels' own BVH, a binary tree over the faces' float32 boxes built
+in numpy by binned surface-area heuristic, laid out for a nearest-child-first traversal (node j
+holds both children's boxes; a child is a node or a run of leaf positions), and the library's
+ray caster with Warp's ``wp.Bvh`` query replaced by a traversal of that tree. Bit-identical to the
+library on the CPU and on an H100, as fast as Warp's traversal on the CPU, but slower on the H100
+(0.79-0.89 ms against 0.66 ms for 10^6 faces at 1920x1080); ``bench/tuning.py raycast`` times it
+beside the library. Not part of the package.
 
-Layout (``BoxTree``): node j holds the boxes of both its children, so a traversal step reads one
-node and tests two boxes; a child is either another node or a leaf, a run of consecutive
-positions of ``order`` (the items in leaf order). The tree is built in numpy with stable sorts
-only, so the same boxes give the same tree on every machine, and it is uploaded unchanged to
-every device: CPU and CUDA traverse the same nodes.
+    tree = build(lo, hi)                 # lo, hi: (n, 3) float32 boxes (DeviceMesh.boxes())
+    arrays = upload(dm, tree)            # rows, items, boxes, links on dm.device
+    wp.launch(own_tree_caster(80, 128), dim=..., inputs=[*arrays, params, span, ...])
 """
 
-from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
+import warp as wp
 
 #: Entries of the traversal stack (``kernels/bvh.py``); the builder keeps every node within this
 #: many levels of the root, so the stack never overflows (deeper subtrees become larger leaves).
@@ -200,3 +204,151 @@ def build(lower: np.ndarray, upper: np.ndarray, *, leaf_max: int = LEAF_MAX, bin
     links = np.stack([ref[0:2 * nodes:2], ref[1:2 * nodes:2], cnt[0:2 * nodes:2],
                       cnt[1:2 * nodes:2]], axis=1).astype(np.int32)
     return BoxTree(boxes=boxes[:nodes].copy(), links=links, order=order, depth=deepest)
+
+
+#: The traversal stack: one link slot (2 node + child) per postponed child. Small, so that the
+#: stacks of a block's threads stay in L1 (its zero initialisation is then cheap too).
+Stack = wp.types.vector(length=STACK, dtype=wp.int32)
+#: A direction component of magnitude below this counts as zero: its reciprocal is ``BIG``.
+TINY = wp.constant(wp.float32(1.0e-30))
+BIG = wp.constant(wp.float32(1.0e30))
+
+
+@wp.func
+def reciprocal(d: wp.vec3f) -> wp.vec3f:
+    """1 / d per component, ``BIG`` for components below ``TINY`` (no inf, so no 0 * inf)."""
+    r = wp.vec3f(BIG, BIG, BIG)
+    for k in range(3):
+        if wp.abs(d[k]) >= TINY:
+            r[k] = wp.float32(1.0) / d[k]
+    return r
+
+
+@wp.func
+def child_span(boxes: wp.array2d(dtype=wp.float32), j: int, c: int, org: wp.vec3f,
+               rcp: wp.vec3f) -> wp.vec2f:
+    """(entry, exit) distances of the ray through child c's box of node j, entry at least 0."""
+    o = c * 6
+    ax = (boxes[j, o + 0] - org[0]) * rcp[0]
+    bx = (boxes[j, o + 3] - org[0]) * rcp[0]
+    ay = (boxes[j, o + 1] - org[1]) * rcp[1]
+    by = (boxes[j, o + 4] - org[1]) * rcp[1]
+    az = (boxes[j, o + 2] - org[2]) * rcp[2]
+    bz = (boxes[j, o + 5] - org[2]) * rcp[2]
+    tn = wp.max(wp.max(wp.min(ax, bx), wp.min(ay, by)), wp.max(wp.min(az, bz), wp.float32(0.0)))
+    tf = wp.min(wp.min(wp.max(ax, bx), wp.max(ay, by)), wp.max(az, bz))
+    return wp.vec2f(tn, tf)
+
+
+def own_tree_caster(regs: int, block: int):
+    """The ray caster on ``build``'s tree, pinhole family (``km.RayStage`` rays), with at most
+    ``regs`` registers in blocks of ``block``: the library's caster with its traversal replaced."""
+    from camkernels.kernels import mesh as km
+
+    ray, Params = km.ray_from_stage, km.RayStage
+    options = {"module": "unique", "cuda_max_registers": regs,
+               "module_options": {"fuse_fp": False, "block_dim": block}}
+
+    # rows[r] is leaf position r's primitive, face items[r]; the winner's barycentrics are
+    # recomputed after the traversal (same test, same numbers) so the loop carries one key.
+    @wp.kernel(enable_backward=False, **options)
+    def raycast(rows: wp.array2d(dtype=wp.float64), items: wp.array(dtype=wp.int32),
+                boxes: wp.array2d(dtype=wp.float32), links: wp.array2d(dtype=wp.int32),
+                cams: wp.array(dtype=Params), span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d,
+                box_hi: wp.vec3d, width: int, height: int, near: wp.float64,
+                far: wp.float64, lo: wp.float64, hi: wp.float64, cull: int, tiles: wp.vec4i,
+                t0: int, depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
+                bary: wp.array2d(dtype=wp.float32)):
+        """One ray per pixel centre (thread t0 + tid: ``tile_pixel``); the nearest exact float64 hit."""
+        p = km.tile_pixel(wp.tid() + t0, tiles, width, height)
+        if p[1] < 0:
+            return
+        ci = p[0]
+        i = (ci * height + p[1]) * width + p[2]
+        rd = ray(cams[ci], wp.float64(p[2]) + wp.float64(0.5), wp.float64(p[1]) + wp.float64(0.5))
+        O = wp.vec3d(rd[0, 0], rd[0, 1], rd[0, 2])
+        D = wp.vec3d(rd[1, 0], rd[1, 1], rd[1, 2])
+        best = wp.int64(km.EMPTY)
+        won = int(-1)
+        bb = wp.vec3d(km.ZERO, km.ZERO, km.ZERO)
+        seg = km.clip_to_box(O, D, span[ci, 0], span[ci, 1], box_lo, box_hi)
+        s0 = seg[0]
+        s1 = seg[1]
+        m = wp.max(wp.max(wp.abs(D[0]), wp.abs(D[1])), wp.abs(D[2]))
+        if km.finite(O[0] + O[1] + O[2] + m) and m > km.ZERO and s0 <= s1:
+            # float32 traversal in distance from the clipped start point along the unit
+            # direction; |D| = nd without overflow or underflow (inf for |D| beyond float64
+            # only weakens the limit)
+            start = O + s0 * D
+            org = wp.vec3f(wp.float32(start[0]), wp.float32(start[1]), wp.float32(start[2]))
+            e = D / m
+            ne = wp.length(e)
+            nd = m * ne
+            rcp = reciprocal(wp.vec3f(wp.float32(e[0] / ne), wp.float32(e[1] / ne),
+                                      wp.float32(e[2] / ne)))
+            margin = wp.float64(1e-5) * (km.ONE + wp.abs(s0) + wp.abs(s1))
+            maxd = wp.float32(((s1 - s0) + margin) * nd)
+            stack = Stack()  # postponed children: link slot 2 node + child
+            sp = int(0)
+            cur = int(0)  # the current child: node cur (cnt 0) or the leaf rows [cur, cur + cnt)
+            cnt = int(0)
+            go = int(1)
+            while go != 0:
+                nxt = int(0)
+                if cnt > 0:
+                    for r in range(cur, cur + cnt):
+                        h = km.row_hit(O, D, rows, r, cull)
+                        if km.accept(h[0], lo, hi, near, far):
+                            key = km.hit_key(h[0], items[r])
+                            if key < best:
+                                best = key
+                                won = r
+                                maxd = wp.min(maxd, wp.float32(((h[0] - s0) + margin) * nd))
+                else:
+                    a = child_span(boxes, cur, 0, org, rcp)
+                    b = child_span(boxes, cur, 1, org, rcp)
+                    h0 = a[0] <= a[1] and a[0] <= maxd
+                    h1 = b[0] <= b[1] and b[0] <= maxd
+                    c = int(-1)  # the child taken next
+                    if h0 and h1:
+                        c = int(0)
+                        if b[0] < a[0]:
+                            c = int(1)
+                        stack[sp] = 2 * cur + 1 - c  # the farther child, for later
+                        sp += 1
+                    elif h0:
+                        c = int(0)
+                    elif h1:
+                        c = int(1)
+                    if c >= 0:
+                        cnt = links[cur, 2 + c]
+                        cur = links[cur, c]
+                        nxt = 1
+                if nxt == 0:  # pop the nearest postponed child still within the limit
+                    go = int(0)
+                    while go == 0 and sp > 0:
+                        sp -= 1
+                        j = stack[sp] / 2
+                        cj = stack[sp] - 2 * j
+                        if child_span(boxes, j, cj, org, rcp)[0] <= maxd:
+                            cur = links[j, cj]
+                            cnt = links[j, 2 + cj]
+                            go = int(1)
+            if won >= 0:
+                h = km.row_hit(O, D, rows, won, cull)
+                bb = wp.vec3d(h[1], h[2], h[3])
+        km.write_hit(i, best, bb, depth, face, bary)
+
+    return raycast
+
+
+def upload(dm, tree: BoxTree):
+    """(rows, items, boxes, links) Warp arrays on ``dm.device``: leaf position r's float64
+    triangle and face index, and the tree."""
+    faces = dm.valid_faces[tree.order]
+    width = dm.faces.shape[1] * dm.world_dim
+    P = dm.vertices[dm.faces[faces]].reshape(len(faces), width)
+    return (wp.array(P, dtype=wp.float64, device=dm.device),
+            wp.array(faces.astype(np.int32), dtype=wp.int32, device=dm.device),
+            wp.array(tree.boxes, dtype=wp.float32, device=dm.device),
+            wp.array(tree.links, dtype=wp.int32, device=dm.device))
