@@ -240,10 +240,104 @@ def child_span(boxes: wp.array2d(dtype=wp.float32), j: int, c: int, org: wp.vec3
     return wp.vec2f(tn, tf)
 
 
-def own_tree_caster(regs: int, block: int):
+@wp.func
+def node_spans(boxes: wp.array2d(dtype=wp.float32), j: int, org: wp.vec3f, rcp: wp.vec3f) -> wp.vec4f:
+    """(entry, exit) of child 0, then of child 1, of node j (scalar loads)."""
+    a = child_span(boxes, j, 0, org, rcp)
+    b = child_span(boxes, j, 1, org, rcp)
+    return wp.vec4f(a[0], a[1], b[0], b[1])
+
+
+@wp.func
+def node_links(links: wp.array2d(dtype=wp.int32), j: int) -> wp.vec4i:
+    """(ref0, ref1, count0, count1) of node j (scalar loads)."""
+    return wp.vec4i(links[j, 0], links[j, 1], links[j, 2], links[j, 3])
+
+
+@wp.func
+def pop_test(boxes: wp.array2d(dtype=wp.float32), j: int, c: int, org: wp.vec3f, rcp: wp.vec3f,
+             maxd: wp.float32) -> bool:
+    """A postponed child still starts within the limit (its box tested again)."""
+    return child_span(boxes, j, c, org, rcp)[0] <= maxd
+
+
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+    const float4 v = __ldg(reinterpret_cast<const float4*>(a.data) + i);
+    return wp::vec4f(v.x, v.y, v.z, v.w);
+#else
+    return a.data[i];
+#endif
+""")
+def load4f(a: wp.array(dtype=wp.vec4f), i: int) -> wp.vec4f:
+    """Element i of a, one 16-byte load on CUDA."""
+    ...
+
+
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+    const int4 v = __ldg(reinterpret_cast<const int4*>(a.data) + i);
+    return wp::vec4i(v.x, v.y, v.z, v.w);
+#else
+    return a.data[i];
+#endif
+""")
+def load4i(a: wp.array(dtype=wp.vec4i), i: int) -> wp.vec4i:
+    """Element i of a, one 16-byte load on CUDA."""
+    ...
+
+
+@wp.func
+def slab(lo: wp.vec3f, hi: wp.vec3f, org: wp.vec3f, rcp: wp.vec3f) -> wp.vec2f:
+    """(entry, exit) of the ray through the box [lo, hi], entry at least 0."""
+    ax = (lo[0] - org[0]) * rcp[0]
+    bx = (hi[0] - org[0]) * rcp[0]
+    ay = (lo[1] - org[1]) * rcp[1]
+    by = (hi[1] - org[1]) * rcp[1]
+    az = (lo[2] - org[2]) * rcp[2]
+    bz = (hi[2] - org[2]) * rcp[2]
+    tn = wp.max(wp.max(wp.min(ax, bx), wp.min(ay, by)), wp.max(wp.min(az, bz), wp.float32(0.0)))
+    tf = wp.min(wp.min(wp.max(ax, bx), wp.max(ay, by)), wp.max(az, bz))
+    return wp.vec2f(tn, tf)
+
+
+@wp.func
+def node_spans4(boxes: wp.array(dtype=wp.vec4f), j: int, org: wp.vec3f, rcp: wp.vec3f) -> wp.vec4f:
+    """``node_spans`` from three 16-byte loads (node j's 12 floats as boxes[3j : 3j + 3])."""
+    p = load4f(boxes, 3 * j)
+    q = load4f(boxes, 3 * j + 1)
+    r = load4f(boxes, 3 * j + 2)
+    a = slab(wp.vec3f(p[0], p[1], p[2]), wp.vec3f(p[3], q[0], q[1]), org, rcp)
+    b = slab(wp.vec3f(q[2], q[3], r[0]), wp.vec3f(r[1], r[2], r[3]), org, rcp)
+    return wp.vec4f(a[0], a[1], b[0], b[1])
+
+
+@wp.func
+def node_links4(links: wp.array(dtype=wp.vec4i), j: int) -> wp.vec4i:
+    """``node_links`` in one 16-byte load."""
+    return load4i(links, j)
+
+
+@wp.func
+def pop_any(boxes: wp.array(dtype=wp.vec4f), j: int, c: int, org: wp.vec3f, rcp: wp.vec3f,
+            maxd: wp.float32) -> bool:
+    """Every postponed child is visited (its children's boxes are tested against the limit)."""
+    return True
+
+
+def own_tree_caster(regs: int, block: int, vector: bool = False):
     """The ray caster on ``build``'s tree, pinhole family (``km.RayStage`` rays), with at most
-    ``regs`` registers in blocks of ``block``: the library's caster with its traversal replaced."""
+    ``regs`` registers in blocks of ``block``: the library's caster with its traversal replaced.
+    vector=True: nodes read in 16-byte loads (``upload(..., vector=True)`` arrays) and postponed
+    children popped without testing their box again, as Warp's ``mesh_query_ray`` does."""
     from camkernels.kernels import mesh as km
+
+    if vector:
+        Boxes, Links = wp.array(dtype=wp.vec4f), wp.array(dtype=wp.vec4i)
+        spans, node, pop_ok = node_spans4, node_links4, pop_any
+    else:
+        Boxes, Links = wp.array2d(dtype=wp.float32), wp.array2d(dtype=wp.int32)
+        spans, node, pop_ok = node_spans, node_links, pop_test
 
     ray, Params = km.ray_from_stage, km.RayStage
     options = {"module": "unique", "cuda_max_registers": regs,
@@ -253,8 +347,7 @@ def own_tree_caster(regs: int, block: int):
     # recomputed after the traversal (same test, same numbers) so the loop carries one key.
     @wp.kernel(enable_backward=False, **options)
     def raycast(rows: wp.array2d(dtype=wp.float64), items: wp.array(dtype=wp.int32),
-                boxes: wp.array2d(dtype=wp.float32), links: wp.array2d(dtype=wp.int32),
-                cams: wp.array(dtype=Params), span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d,
+                boxes: Boxes, links: Links, cams: wp.array(dtype=Params), span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d,
                 box_hi: wp.vec3d, width: int, height: int, near: wp.float64,
                 far: wp.float64, lo: wp.float64, hi: wp.float64, cull: int, tiles: wp.vec4i,
                 t0: int, depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
@@ -305,14 +398,13 @@ def own_tree_caster(regs: int, block: int):
                                 won = r
                                 maxd = wp.min(maxd, wp.float32(((h[0] - s0) + margin) * nd))
                 else:
-                    a = child_span(boxes, cur, 0, org, rcp)
-                    b = child_span(boxes, cur, 1, org, rcp)
-                    h0 = a[0] <= a[1] and a[0] <= maxd
-                    h1 = b[0] <= b[1] and b[0] <= maxd
+                    t = spans(boxes, cur, org, rcp)
+                    h0 = t[0] <= t[1] and t[0] <= maxd
+                    h1 = t[2] <= t[3] and t[2] <= maxd
                     c = int(-1)  # the child taken next
                     if h0 and h1:
                         c = int(0)
-                        if b[0] < a[0]:
+                        if t[2] < t[0]:
                             c = int(1)
                         stack[sp] = 2 * cur + 1 - c  # the farther child, for later
                         sp += 1
@@ -321,8 +413,9 @@ def own_tree_caster(regs: int, block: int):
                     elif h1:
                         c = int(1)
                     if c >= 0:
-                        cnt = links[cur, 2 + c]
-                        cur = links[cur, c]
+                        ln = node(links, cur)
+                        cnt = ln[2 + c]
+                        cur = ln[c]
                         nxt = 1
                 if nxt == 0:  # pop the nearest postponed child still within the limit
                     go = int(0)
@@ -330,9 +423,10 @@ def own_tree_caster(regs: int, block: int):
                         sp -= 1
                         j = stack[sp] / 2
                         cj = stack[sp] - 2 * j
-                        if child_span(boxes, j, cj, org, rcp)[0] <= maxd:
-                            cur = links[j, cj]
-                            cnt = links[j, 2 + cj]
+                        if pop_ok(boxes, j, cj, org, rcp, maxd):
+                            ln = node(links, j)
+                            cur = ln[cj]
+                            cnt = ln[2 + cj]
                             go = int(1)
             if won >= 0:
                 h = km.row_hit(O, D, rows, won, cull)
@@ -342,13 +436,16 @@ def own_tree_caster(regs: int, block: int):
     return raycast
 
 
-def upload(dm, tree: BoxTree):
+def upload(dm, tree: BoxTree, vector: bool = False):
     """(rows, items, boxes, links) Warp arrays on ``dm.device``: leaf position r's float64
-    triangle and face index, and the tree."""
+    triangle and face index, and the tree (vector=True: boxes as (3 nodes,) vec4f, links as
+    (nodes,) vec4i, for ``own_tree_caster(..., vector=True)``)."""
     faces = dm.valid_faces[tree.order]
     width = dm.faces.shape[1] * dm.world_dim
     P = dm.vertices[dm.faces[faces]].reshape(len(faces), width)
     return (wp.array(P, dtype=wp.float64, device=dm.device),
             wp.array(faces.astype(np.int32), dtype=wp.int32, device=dm.device),
+            wp.array(tree.boxes.reshape(-1, 4), dtype=wp.vec4f, device=dm.device) if vector else
             wp.array(tree.boxes, dtype=wp.float32, device=dm.device),
+            wp.array(tree.links, dtype=wp.vec4i, device=dm.device) if vector else
             wp.array(tree.links, dtype=wp.int32, device=dm.device))

@@ -1,7 +1,7 @@
 """Tuning run on the GPU for the choices the ray caster makes by measurement: its register cap
 and thread tile (``kernels/mesh.py`` ``RAYCAST_MAX_REGISTERS``, ``RAYCAST_TILE``), beside two
 yardsticks: the caster on camkernels' own tree (bench/own_bvh.py: nearest-child-first traversal,
-exact, bit-identical; several builder settings) and Warp's own float32 ``mesh_query_ray`` on a
+exact, bit-identical; several builder settings; nodes in scalar or 16-byte loads) and Warp's own float32 ``mesh_query_ray`` on a
 ``wp.Mesh`` (not exact: it differs near edges), in the same tiles.
 
     python bench/tuning.py raycast --device cuda:0 --faces 1000000 --width 1920 --height 1080
@@ -77,6 +77,7 @@ def raycast_variants() -> dict:
             module_options={"fuse_fp": False, "block_dim": km.RAYCAST_BLOCK_DIM})
     for regs in OWN_CAPS:
         out["own_tree", regs] = own_bvh.own_tree_caster(regs, km.RAYCAST_BLOCK_DIM)
+        out["own_tree_vector", regs] = own_bvh.own_tree_caster(regs, km.RAYCAST_BLOCK_DIM, vector=True)
     out["bare", 128] = bare_caster(128)
     return out
 
@@ -160,14 +161,16 @@ def tune_raycast(a, dev, sync, rows) -> None:
         tree = own_bvh.build(lb, ub, **opts)
         print(f"own tree {opts}: build {1e3 * (time.perf_counter() - t):.0f} ms, {len(tree.boxes)} nodes, "
               f"depth {tree.depth}", flush=True)
-        trees.append((opts, own_bvh.upload(dm, tree)))
+        trees.append((opts, own_bvh.upload(dm, tree), own_bvh.upload(dm, tree, vector=True)))
     wmesh = None
     for key, kern in raycast_variants().items():
         runs = []
         if key[0] == "library":
             runs.append((key, [dm.rows(), items, wp.uint64(bvh.id), *common]))
         elif key[0] == "own_tree":
-            runs += [((*key, str(opts)), [*arrays, *common]) for opts, arrays in trees]
+            runs += [((*key, str(opts)), [*arrays, *common]) for opts, arrays, _ in trees]
+        elif key[0] == "own_tree_vector":
+            runs += [((*key, str(opts)), [*arrays, *common]) for opts, _, arrays in trees]
         else:
             if wmesh is None:
                 wmesh = wp.Mesh(points=wp.array(dm.vertices, dtype=wp.vec3f, device=dev),
