@@ -442,18 +442,14 @@ def test_axis_parallel_rays_on_box_faces(device):
     V = np.column_stack([X.ravel(), Y.ravel(), Z.ravel()])
     a = (np.arange(n)[:, None] * (n + 1) + np.arange(n)).ravel()
     F = np.concatenate([np.column_stack([a, a + 1, a + n + 2]), np.column_stack([a, a + n + 2, a + n + 1])])
-    got = ck.render_mesh(V, F, cam, 6, 6, method="raycast", device=device)
-    want = reference.render_mesh(V, F, cam, 6, 6)
-    ok = ~reference.ambiguous_mesh(V, F, cam, 6, 6)
-    np.testing.assert_array_equal(got.face[ok], want.face[ok])
-    np.testing.assert_array_equal(got.depth[ok], want.depth[ok])
+    got, _, _ = assert_mesh_matches(V, F, cam, 6, 6, device, "raycast")
     assert (got.face >= 0).all()
 
 
 @pytest.mark.parametrize("device", DEVICES)
 def test_ray_caster_faces_beyond_float32_and_huge_ray_directions(device):
     """A ground plane with vertices at +-1e39 (finite float64, infinite float32 box bounds), and
-    a pinhole with f = 1e-160 (|direction| ~ 1e160: its length must not overflow)."""
+    a pinhole with f = 1e-160 (ray directions of length ~1e160)."""
     R, t = ck.geometry.look_at([0, -1.0, 0], [0, -0.8, 5.0])
     cams = [ck.Pinhole.from_intrinsics(f=30, cx=20, cy=15, R=R, t=t)]
     S = 1e39
@@ -464,9 +460,5 @@ def test_ray_caster_faces_beyond_float32_and_huge_ray_directions(device):
     meshes.append((np.array([[-1e3, -1e3, f], [1e3, -1e3, f], [1e3, 1e3, 2 * f], [-1e3, 1e3, 2 * f]]),
                    np.array([[0, 1, 2], [0, 2, 3]])))
     for cam, (V, F) in zip(cams, meshes):
-        got = ck.render_mesh(V, F, cam, 40, 30, method="raycast", device=device)
-        want = reference.render_mesh(V, F, cam, 40, 30)
-        ok = ~reference.ambiguous_mesh(V, F, cam, 40, 30)
-        assert (want.face[ok] >= 0).sum() > 150
-        np.testing.assert_array_equal(got.face[ok], want.face[ok])
-        np.testing.assert_array_equal(got.depth[ok], want.depth[ok])
+        _, want, amb = assert_mesh_matches(V, F, cam, 40, 30, device, "raycast")
+        assert (want.face[~amb] >= 0).sum() > 150
