@@ -33,6 +33,10 @@ RAYCAST_TILES = [(4, 8)]
 #: (``own_bvh.build``; the first: the defaults).
 OWN_CAPS = [80, 96]
 TREES = [{}, {"leaf_max": 8, "step_cost": 2.0}]
+#: Warp BVHs (constructor, leaf_size) the library's caster is timed on besides its own tree
+#: (``camkernels.mesh``: SAH, ``BVH_LEAF_SIZE``), and the ``wp.Mesh`` BVHs of the bare query.
+WARP_TREES = [("sah", 2), ("sah", 4), ("cubql", 1), ("cubql", 4), ("lbvh", 1)]
+BARE_TREES = [("sah", 4), ("sah", 1), ("cubql", 4)]
 
 
 def bare_caster(block: int):
@@ -80,6 +84,15 @@ def raycast_variants() -> dict:
         out["own_tree_vector", regs] = own_bvh.own_tree_caster(regs, km.RAYCAST_BLOCK_DIM, vector=True)
     out["bare", 128] = bare_caster(128)
     return out
+
+
+def build_ms(fn, sync) -> tuple:
+    """(fn(), wall ms of the call with the device synchronised before and after)."""
+    sync()
+    t = time.perf_counter()
+    res = fn()
+    sync()
+    return res, 1e3 * (time.perf_counter() - t)
 
 
 def gpu_ms(fn, repeats: int, sync) -> tuple[float, float, dict]:
@@ -162,7 +175,14 @@ def tune_raycast(a, dev, sync, rows) -> None:
         print(f"own tree {opts}: build {1e3 * (time.perf_counter() - t):.0f} ms, {len(tree.boxes)} nodes, "
               f"depth {tree.depth}", flush=True)
         trees.append((opts, own_bvh.upload(dm, tree), own_bvh.upload(dm, tree, vector=True)))
-    wmesh = None
+    for ctor, leaf in WARP_TREES:
+        tree, ms = build_ms(lambda: wp.Bvh(wp.array(lb, dtype=wp.vec3f, device=dev),  # noqa: B023
+                                           wp.array(ub, dtype=wp.vec3f, device=dev),
+                                           constructor=ctor, leaf_size=leaf), sync)  # noqa: B023
+        print(f"Warp {ctor} BVH, leaves of {leaf}: build {ms:.0f} ms", flush=True)
+        inputs = [dm.rows(), items, wp.uint64(tree.id), *common]
+        record(("library", km.RAYCAST_MAX_REGISTERS, ctor, leaf), lambda: wp.launch(  # noqa: B023
+            km.RAYCAST["stage"], dim=total, device=dev, inputs=inputs, **block), out)  # noqa: B023
     for key, kern in raycast_variants().items():
         runs = []
         if key[0] == "library":
@@ -172,11 +192,15 @@ def tune_raycast(a, dev, sync, rows) -> None:
         elif key[0] == "own_tree_vector":
             runs += [((*key, str(opts)), [*arrays, *common]) for opts, _, arrays in trees]
         else:
-            if wmesh is None:
-                wmesh = wp.Mesh(points=wp.array(dm.vertices, dtype=wp.vec3f, device=dev),
-                                indices=wp.array(dm.faces.astype(np.int32).ravel(), dtype=wp.int32, device=dev),
-                                bvh_constructor="sah")
-            runs.append((key, [wmesh.id, params, a.width, a.height, tiles, out[0], out[1]]))
+            wmeshes = []  # kept alive while their runs launch
+            for ctor, leaf in BARE_TREES:
+                wm, ms = build_ms(lambda: wp.Mesh(  # noqa: B023
+                    points=wp.array(dm.vertices, dtype=wp.vec3f, device=dev),
+                    indices=wp.array(dm.faces.astype(np.int32).ravel(), dtype=wp.int32, device=dev),
+                    bvh_constructor=ctor, bvh_leaf_size=leaf), sync)  # noqa: B023
+                print(f"wp.Mesh {ctor}, leaves of {leaf}: build {ms:.0f} ms", flush=True)
+                wmeshes.append(wm)
+                runs.append(((*key, ctor, leaf), [wm.id, params, a.width, a.height, tiles, out[0], out[1]]))
         for what, inputs in runs:
             record(what, lambda: wp.launch(kern, dim=total, device=dev, inputs=inputs, **block), out)  # noqa: B023
 

@@ -25,6 +25,8 @@ PIXELS_PER_SPLIT_FACE = 8
 #: Threads of the GPU launch that strides over the tiles beyond each face's first.
 EXTRA_GRID = 1 << 18
 _BOX_PAD = 1e-6  # relative enlargement of the float32 BVH boxes around the float64 faces
+#: Faces a leaf of the BVH holds at most (``wp.Bvh``'s ``leaf_size``).
+BVH_LEAF_SIZE = 1
 
 
 def _kernels():
@@ -99,7 +101,7 @@ class DeviceMesh:
         lo, hi = self.boxes(V)
         t = time.perf_counter()
         bvh = wp.Bvh(wp.array(lo, dtype=wp.vec3f, device=self.device),
-                     wp.array(hi, dtype=wp.vec3f, device=self.device), constructor=self._bvh_kind)
+                     wp.array(hi, dtype=wp.vec3f, device=self.device), constructor=self._bvh_kind, leaf_size=BVH_LEAF_SIZE)
         wp.synchronize_device(self.device)
         ms = 1e3 * (time.perf_counter() - t)
         items = wp.array(self.valid_faces.astype(np.int32), dtype=wp.int32, device=self.device)
