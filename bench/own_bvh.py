@@ -348,7 +348,7 @@ def own_tree_caster(regs: int, block: int, vector: bool = False):
     @wp.kernel(enable_backward=False, **options)
     def raycast(rows: wp.array2d(dtype=wp.float64), items: wp.array(dtype=wp.int32),
                 boxes: Boxes, links: Links, cams: wp.array(dtype=Params), span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d,
-                box_hi: wp.vec3d, width: int, height: int, near: wp.float64,
+                box_hi: wp.vec3d, centre: wp.vec3d, width: int, height: int, near: wp.float64,
                 far: wp.float64, lo: wp.float64, hi: wp.float64, cull: int, tiles: wp.vec4i,
                 t0: int, depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
                 bary: wp.array2d(dtype=wp.float32)):
@@ -372,7 +372,7 @@ def own_tree_caster(regs: int, block: int, vector: bool = False):
             # float32 traversal in distance from the clipped start point along the unit
             # direction; |D| = nd without overflow or underflow (inf for |D| beyond float64
             # only weakens the limit)
-            start = O + s0 * D
+            start = (O + s0 * D) - centre  # the boxes are relative to the mesh's centre
             org = wp.vec3f(wp.float32(start[0]), wp.float32(start[1]), wp.float32(start[2]))
             e = D / m
             ne = wp.length(e)

@@ -58,7 +58,7 @@ def main(argv=None) -> int:
             ta, tb = (lo[k] - o[:, k]) / d[:, k], (hi[k] - o[:, k]) / d[:, k]
             s0, s1 = np.maximum(s0, np.minimum(ta, tb)), np.minimum(s1, np.maximum(ta, tb))
     ok = s0 <= s1
-    start = wp.array((o + np.where(ok, s0, 0)[:, None] * d).astype(np.float32), dtype=wp.vec3f, device=a.device)
+    start = wp.array((o + np.where(ok, s0, 0)[:, None] * d - dm.centre).astype(np.float32), dtype=wp.vec3f, device=a.device)
     direction = wp.array(d.astype(np.float32), dtype=wp.vec3f, device=a.device)
     out = wp.zeros(len(o), dtype=wp.int32, device=a.device)
     whole = s1 - s0

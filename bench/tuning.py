@@ -165,7 +165,7 @@ def tune_raycast(a, dev, sync, rows) -> None:
     n = a.width * a.height
     out = (wp.empty(n, dtype=wp.float32, device=dev), wp.empty(n, dtype=wp.int64, device=dev),
            wp.empty((n, 3), dtype=wp.float32, device=dev))
-    common = [params, span, box[0], box[1], a.width, a.height, args.near, args.far, lo, hi, 0, tiles, 0, *out]
+    common = [params, span, box[0], box[1], box[2], a.width, a.height, args.near, args.far, lo, hi, 0, tiles, 0, *out]
     block = {"block_dim": km.RAYCAST_BLOCK_DIM} if dev.startswith("cuda") else {}
     lb, ub = dm.boxes()
     trees = []

@@ -81,6 +81,8 @@ def rows(x: Any, start: int, stop: int, device: str):
         dt = wp.float32 if x.dtype == np.float32 else wp.float64
         # shared with numpy on the CPU; one host-to-device copy per chunk on a GPU
         return wp.array(x[start:stop], dtype=dt, device=device, copy=not device.startswith("cpu"))
+    if stop <= start:  # Warp arrays refuse empty slices
+        return wp.empty((0, x.shape[1]), dtype=x.dtype, device=device)
     part = x[start:stop]
     if str(part.device) != device:
         part = wp.clone(part, device=device)

@@ -154,7 +154,10 @@ def depth_values(x: Any, n: int, name: str = "depth") -> np.ndarray:
 def faces_array(faces: Any, n_vertices: int, arity: int = 3, name: str = "faces") -> np.ndarray:
     """An (F, arity) int64 array with every entry in [0, n_vertices)."""
     if isinstance(faces, (list, tuple)):
-        f = np.asarray(faces)
+        try:
+            f = np.asarray(faces)
+        except (TypeError, ValueError):
+            raise TypeError(f"{name} must be an integer array of shape (F, {arity})") from None
         if f.size == 0:
             f = f.reshape(0, arity).astype(np.int64)
     elif isinstance(faces, np.ndarray):

@@ -25,6 +25,7 @@ PIXELS_PER_SPLIT_FACE = 8
 #: Threads of the GPU launch that strides over the tiles beyond each face's first.
 EXTRA_GRID = 1 << 18
 _BOX_PAD = 1e-6  # relative enlargement of the float32 BVH boxes around the float64 faces
+_BOX_PAD64 = 1e-12  # the same relative to the world coordinates of the boxes' centre
 #: Faces a leaf of the BVH holds at most (``wp.Bvh``'s ``leaf_size``).
 BVH_LEAF_SIZE = 1
 
@@ -49,6 +50,8 @@ class DeviceMesh:
     def __init__(self, vertices: Any, faces: Any, *, dim: int = 3, device: str | None = None,
                  bvh: str = "sah") -> None:
         wp = _arrays.warp()
+        if isinstance(dim, bool) or dim not in (2, 3):
+            raise ValueError(f"dim must be 2 (segment meshes) or 3 (triangle meshes), got {dim!r}")
         self.device = _arrays.resolve_device(device, None)
         self.world_dim = dim
         V = np.array(_checks.points_array(vertices, "vertices", dim), dtype=np.float64)
@@ -67,9 +70,15 @@ class DeviceMesh:
         self.valid_faces = np.nonzero(ok)[0]
         used = V[F[self.valid_faces]].reshape(-1, dim) if len(self.valid_faces) else np.zeros((0, dim))
         self.bounds = (used.min(0), used.max(0)) if len(used) else None
-        #: Size of the scene: the float32 rounding of rays crossing it is relative to this.
+        #: Largest |coordinate| or side of the scene's box (world units).
         self.extent = float(max(np.abs(used).max(initial=0.0),
                                 np.ptp(used, axis=0).max(initial=0.0) if len(used) else 0.0))
+        #: Centre of the scene's box (float64 3-vector, z = 0 for 2D meshes): the world BVH's
+        #: float32 boxes and the float32 rays traversing it are relative to it, so their rounding
+        #: is relative to the scene's size, not to its distance from the world origin.
+        self.centre = np.zeros(3)
+        if self.bounds is not None:
+            self.centre[:dim] = 0.5 * self.bounds[0] + 0.5 * self.bounds[1]
         self._bvh = None
         self._rows = None
         self._frame = None  # (key, frame data) of the last camera-frame BVH (para-perspective)
@@ -78,21 +87,30 @@ class DeviceMesh:
 
     def boxes(self, V: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """float32 boxes (lowers, uppers) of the valid faces, enlarged to contain the float64
-        faces with a margin for the float32 traversal."""
+        faces with a margin for the float32 traversal: of the mesh's own vertices relative to
+        ``centre``, of given vertex coordinates ``V`` (a camera frame) as they are."""
+        c = self.centre if V is None else np.zeros(3)
         V = self.vertices if V is None else V
         P = V[self.faces[self.valid_faces]]
         lo, hi = P.min(1), P.max(1)
         if self.world_dim == 2:
             lo = np.column_stack([lo, np.full(len(lo), -1.0)])
             hi = np.column_stack([hi, np.full(len(hi), 1.0)])
-        scale = np.maximum(np.abs(lo).max(1, initial=0), np.abs(hi).max(1, initial=0))[:, None]
-        extent = max(np.abs(V[self.faces[self.valid_faces]]).max(initial=0.0), self.extent)
-        # float32 rays are off by ~6e-8 of the scene size (start point, direction over the
-        # crossing), faces by ~6e-8 of their coordinates: a 1e-6 relative pad covers both
-        pad = _BOX_PAD * (1.0 + scale + extent) + (hi - lo) * _BOX_PAD
-        with np.errstate(over="ignore"):  # a face beyond the float32 range: an infinite bound
+        with np.errstate(over="ignore", invalid="ignore"):
+            size = hi - lo
+            lo, hi = lo - c, hi - c
+            scale = np.maximum(np.abs(lo).max(1, initial=0), np.abs(hi).max(1, initial=0))[:, None]
+            extent = max(np.abs(lo).max(initial=0.0), np.abs(hi).max(initial=0.0),
+                         (hi.max(0) - lo.min(0)).max() if len(lo) else 0.0)
+            # float32 rays are off by ~6e-8 of the scene size (start point, direction over the
+            # crossing), faces by ~6e-8 of their coordinates: a 1e-6 relative pad covers both;
+            # the float64 tests and the shift by c round by ~1e-16 of the world coordinates
+            pad = _BOX_PAD * (1.0 + scale + extent) + size * _BOX_PAD + _BOX_PAD64 * np.abs(c).max()
+            # a face beyond the float32 range (or, shifted, beyond float64's): an infinite bound
             lo32 = np.nextafter((lo - pad).astype(np.float32), np.float32(-np.inf))
             hi32 = np.nextafter((hi + pad).astype(np.float32), np.float32(np.inf))
+        lo32[np.isnan(lo32)] = -np.inf
+        hi32[np.isnan(hi32)] = np.inf
         return lo32, hi32
 
     def build(self, V: np.ndarray | None = None):
@@ -147,21 +165,28 @@ class DeviceMesh:
 
 
 def prepare_mesh(vertices: Any, faces: Any = None, *, device: str | None = None,
-                 bvh: str = "sah", dim: int = 3) -> DeviceMesh:
+                 bvh: str = "sah", dim: int | None = None) -> DeviceMesh:
     """Upload a mesh once for many renders (the BVH is built on first ray cast and reused).
 
     Args:
         vertices: (V, 3) float vertices, or a ``trimesh.Trimesh`` (then ``faces=None``);
-            (V, 2) with ``dim=2`` for line-camera segment meshes.
+            (V, 2) for line-camera segment meshes.
         faces: (F, 3) integer faces ((F, 2) segments).
         device: Warp device (default "cpu").
         bvh: BVH constructor for the ray casters: "sah" (best queries), "lbvh" (fast build on
             GPU), "median".
+        dim: 3 for triangle meshes, 2 for segment meshes (default: from the vertices' shape).
     """
     if faces is None and hasattr(vertices, "vertices") and hasattr(vertices, "faces"):
         vertices, faces = np.asarray(vertices.vertices), np.asarray(vertices.faces)
     if faces is None:
         raise TypeError("faces must be given (an (F, 3) integer array) unless vertices is a mesh")
+    if dim is None:
+        try:
+            shape = np.shape(vertices) if isinstance(vertices, (np.ndarray, list, tuple)) else ()
+        except ValueError:  # ragged: DeviceMesh names the problem
+            shape = ()
+        dim = 2 if len(shape) == 2 and shape[1] == 2 else 3
     return DeviceMesh(vertices, faces, dim=dim, device=device, bvh=bvh)
 
 
@@ -383,7 +408,7 @@ def _raycast(mesh: DeviceMesh, cams, args, cull, empty_mesh, depth, face, bary) 
     block = {"block_dim": km.RAYCAST_BLOCK_DIM} if dev.startswith("cuda") else {}
     _cpu.run([partial(wp.launch, km.RAYCAST[which], dim=b - a,
                       inputs=[rows, items, wp.uint64(bvh_id), params, span_arr, box[0],
-                              box[1], W, H, args.near, args.far, lo, hi, int(cull), tiles, a,
+                              box[1], box[2], W, H, args.near, args.far, lo, hi, int(cull), tiles, a,
                               depth, face, bary], device=dev, **block)
               for a, b in _cpu.ranges(total, dev, min_work=_cpu.MIN_WORK // 8)],
              [km.RAYCAST[which].module], dev)
@@ -427,16 +452,17 @@ def _ray_tiles(m: int, W: int, H: int):
 
 
 def _ray_box(mesh: DeviceMesh):
-    """The mesh's bounding box, padded, as float64 3-vectors: rays are clipped to it before the
-    float32 traversal starts, so the start point is never far from the geometry."""
+    """The mesh's bounding box, padded, and the centre of its BVH's boxes, as float64 3-vectors:
+    rays are clipped to the box before the float32 traversal starts, so the start point is never
+    far from the geometry, and traverse relative to the centre."""
     wp = _arrays.warp()
     if mesh.bounds is None:
-        return wp.vec3d(0.0, 0.0, 0.0), wp.vec3d(-1.0, -1.0, -1.0)
+        return wp.vec3d(0.0, 0.0, 0.0), wp.vec3d(-1.0, -1.0, -1.0), wp.vec3d(0.0, 0.0, 0.0)
     lo, hi = mesh.bounds
     pad = 1e-6 * (1.0 + mesh.extent)
     if mesh.world_dim == 2:
         lo, hi = np.append(lo, -1.0), np.append(hi, 1.0)
-    return wp.vec3d(*(lo - pad)), wp.vec3d(*(hi + pad))
+    return wp.vec3d(*(lo - pad)), wp.vec3d(*(hi + pad)), wp.vec3d(*mesh.centre)
 
 
 def _curvecast(mesh: DeviceMesh, cam: ParaPerspective, args, cull, empty_mesh, depth, face, bary) -> None:

@@ -499,7 +499,7 @@ def _make_raycast(ray, Params, **options):
     @wp.kernel(enable_backward=False, **options)
     def raycast(rows: wp.array2d(dtype=wp.float64), items: wp.array(dtype=wp.int32), bvh: wp.uint64,
                 cams: wp.array(dtype=Params), span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d,
-                box_hi: wp.vec3d, width: int, height: int, near: wp.float64,
+                box_hi: wp.vec3d, centre: wp.vec3d, width: int, height: int, near: wp.float64,
                 far: wp.float64, lo: wp.float64, hi: wp.float64, cull: int, tiles: wp.vec4i,
                 t0: int, depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
                 bary: wp.array2d(dtype=wp.float32)):
@@ -519,7 +519,7 @@ def _make_raycast(ray, Params, **options):
         s0 = seg[0]
         s1 = seg[1]
         if finite(O[0] + O[1] + O[2] + D[0] + D[1] + D[2]) and s0 <= s1:
-            start = O + s0 * D
+            start = (O + s0 * D) - centre  # the BVH's boxes are relative to the centre
             margin = wp.float64(1e-5) * (ONE + wp.abs(s0) + wp.abs(s1))
             maxd = wp.float32((s1 - s0) + margin)
             query = wp.bvh_query_ray(bvh, wp.vec3f(wp.float32(start[0]), wp.float32(start[1]), wp.float32(start[2])),

@@ -247,6 +247,7 @@ def test_outputs_as_warp_arrays(device):
     (dict(faces=np.array([[0, 1, 99]])), ValueError, "faces must index vertices"),
     (dict(faces=np.array([[0, -1, 2]])), ValueError, "faces must index vertices"),
     (dict(faces=np.array([[0.0, 1.0, 2.0]])), TypeError, "integer dtype"),
+    (dict(faces=[[0, 1, 2], [0, 1]]), TypeError, "faces must be an integer array"),
     (dict(cull_backfaces=1), TypeError, "cull_backfaces must be a bool"),
     (dict(device="gpu:9"), ValueError, "device must be a Warp device"),
 ])
@@ -267,6 +268,18 @@ def test_device_mesh_rules():
         ck.render_mesh(dm, None, ck.LineCamera.from_params(1.0), 4, None)
     with pytest.raises(ValueError, match="bvh must be"):
         ck.prepare_mesh(np.eye(3), np.array([[0, 1, 2]]), bvh="octree")
+    for dim in (1, 4, True):
+        with pytest.raises(ValueError, match="dim must be 2"):
+            ck.prepare_mesh(np.eye(3), np.array([[0, 1, 2]]), dim=dim)
+    with pytest.raises(ValueError, match=r"vertices must have shape \(N, 3\)"):
+        ck.prepare_mesh(np.eye(2), np.array([[0, 1]]), dim=3)
+    # the dimension follows the vertices: a 2D segment mesh for the line camera
+    V2, F2 = ck.scenes.default_polygon_2d()
+    dm2 = ck.prepare_mesh(V2, F2)
+    line = ck.scenes.default_cameras(16, 1)["LineCamera"]
+    assert dm2.world_dim == 2
+    got = ck.render_mesh(dm2, None, line, 16, None).face
+    assert (got >= 0).any() and got.tobytes() == ck.render_mesh(V2, F2, line, 16, None).face.tobytes()
 
 
 @pytest.mark.parametrize("device", DEVICES)
@@ -462,3 +475,37 @@ def test_ray_caster_faces_beyond_float32_and_huge_ray_directions(device):
     for cam, (V, F) in zip(cams, meshes):
         _, want, amb = assert_mesh_matches(V, F, cam, 40, 30, device, "raycast")
         assert (want.face[~amb] >= 0).sum() > 150
+
+
+def shifted_cameras(W, H, o):
+    """Pinhole, ScaledOrthographic and LinearPushbroom cameras of the default scene moved by o."""
+    R, t = ck.geometry.look_at(np.array([0.4, -1.6, -3.2]) + o, o, up=(0.0, -1.0, 0.0))
+    f = 1.4 * W
+    pin = ck.Pinhole.from_intrinsics(f=f, cx=W / 2, cy=H / 2, R=R, t=t)
+    ortho = ck.ScaledOrthographic(R, t, f / 3.6, principal_point=(W / 2, H / 2))
+    vx = 2.4 / W
+    C0 = R.T @ np.array([-vx * W / 2, 0.0, -3.6]) + o
+    push = ck.LinearPushbroom.from_motion(C0, R.T @ np.array([vx, 0.0, 0.0]), R, f=f, cv=H / 2)
+    return [pin, ortho, push]
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_ray_caster_far_from_the_world_origin(device):
+    """A mesh at UTM-like coordinates (4e6 from the origin): the float32 BVH boxes are relative to
+    the mesh's centre, so they stay as tight as at the origin (a pad relative to the world
+    coordinates would be larger than the faces and every ray would test every face), and the
+    buffers match the reference."""
+    V0, F = ck.scenes.default_mesh()
+    o = np.array([3.2e5, 4.1e6, 150.0])
+    V = V0 + o
+    dm = ck.prepare_mesh(V, F, device=device)
+    P = V[F]
+    size = P.max(1) - P.min(1)
+    lo, hi = dm.boxes()
+    grow = (hi.astype(np.float64) - lo) - size
+    assert np.all(grow >= 0) and grow.max() < 1e-4, grow.max()
+    np.testing.assert_array_equal(dm.centre, 0.5 * V.min(0) + 0.5 * V.max(0))
+    for cam in shifted_cameras(32, 24, o):
+        for method in methods_for(cam):
+            _, want, amb = assert_mesh_matches(V, F, cam, 32, 24, device, method)
+            assert (want.face[~amb] >= 0).sum() > 100

@@ -386,9 +386,10 @@ def test_prepared_points_give_the_array_results(model, device, monkeypatch):
     b = ck.project_points(X32, [cam, other], device=device, near=0.0, far=5.0)
     for f in ("uv", "depth", "valid"):
         assert getattr(a, f).tobytes() == getattr(b, f).tobytes()
-    empty = ck.prepare_points(np.zeros((0, dim)), dim=dim, device=device)
-    assert empty.n == 0 and (ck.render_points(empty, cam, 32, h).index == -1).all()
-    assert ck.project_points(empty, cam).depth.shape == (0,)
+    for zero in (np.zeros((0, dim)), wp.empty((0, dim), dtype=wp.float32, device=device)):
+        empty = ck.prepare_points(zero, dim=dim, device=device)
+        assert empty.n == 0 and (ck.render_points(empty, cam, 32, h).index == -1).all()
+        assert ck.project_points(empty, cam).depth.shape == (0,)
 
 
 @pytest.mark.parametrize("device", DEVICES)
