@@ -4,6 +4,7 @@ reference timed where it can run.
 
     python bench/mesh.py --device cpu --faces 100000 --width 640 --height 480
     python bench/mesh.py --device cuda:0 --faces 1000000 --width 1920 --height 1080 --bvh sah
+    python bench/mesh.py --faces 100000 --offset 3.2e5 4.1e6 150   (far from the world origin)
 
 Prints one line per measurement (median of --repeats after --warmup), --json writes them.
 Inputs stay on the device (a DeviceMesh); outputs are Warp arrays (no copy back).
@@ -40,8 +41,10 @@ def height_field(faces: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return V, F
 
 
-def camera(width: int, height: int) -> ck.Pinhole:
-    R, t = ck.geometry.look_at([0.0, 0.0, -2.6], [0.0, 0.0, 0.0])
+def camera(width: int, height: int, offset=(0.0, 0.0, 0.0)) -> ck.Pinhole:
+    """A pinhole 2.6 units in front of the scene's centre, moved with it by ``offset``."""
+    o = np.asarray(offset, dtype=np.float64)
+    R, t = ck.geometry.look_at(np.array([0.0, 0.0, -2.6]) + o, o)
     f = 0.5 * width / np.tan(np.radians(22))
     return ck.Pinhole.from_intrinsics(f=f, cx=width / 2, cy=height / 2, R=R, t=t)
 
@@ -76,6 +79,8 @@ def main(argv=None) -> int:
     ap.add_argument("--warmup", type=int, default=2)
     ap.add_argument("--reference-max", type=float, default=2e8,
                     help="time the numpy reference up to this many pixel x face pairs")
+    ap.add_argument("--offset", type=float, nargs=3, default=[0.0, 0.0, 0.0], metavar=("X", "Y", "Z"),
+                    help="move the scene and camera by this vector (e.g. UTM-like coordinates)")
     ap.add_argument("--json")
     a = ap.parse_args(argv)
 
@@ -85,7 +90,8 @@ def main(argv=None) -> int:
     wp.init()
     dev = str(wp.get_device(a.device))
     V, F = load_obj(a.obj) if a.obj else height_field(a.faces)
-    cam = camera(a.width, a.height)
+    V = V + np.array(a.offset)
+    cam = camera(a.width, a.height, a.offset)
     info = {"device": wp.get_device(dev).name, "warp": wp.__version__, "python": sys.version.split()[0],
             "machine": platform.machine(), "date": time.strftime("%Y-%m-%d"), "argv": sys.argv[1:],
             "cpu_threads": _cpu.threads() if dev.startswith("cpu") else None,
