@@ -10,6 +10,7 @@ import time
 
 import numpy as np
 
+from . import _arrays
 from . import mesh as _mesh
 from . import points as _points
 from . import reference, scenes
@@ -22,6 +23,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--points", type=int, default=200_000, help="size of the default cloud")
     ap.add_argument("--device", default="cpu", help="Warp device, e.g. cpu or cuda:0")
     args = ap.parse_args(argv)
+    try:
+        args.device = _arrays.resolve_device(args.device, None)
+    except ValueError as e:
+        ap.error(str(e))
 
     cams = scenes.default_cameras(args.width, args.height)
     pts3, pts2 = scenes.default_points(args.points), scenes.default_points_2d(args.points // 10)

@@ -31,3 +31,9 @@ def test_main_job_runs_and_checks_every_model(capsys):
     for name in ck.scenes.default_cameras(8, 8):
         line = next(ln for ln in out.splitlines() if ln.startswith(name + " "))
         assert line.count("yes") == 2, line
+
+
+def test_main_job_names_a_bad_device(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["--device", "gpu:7"])
+    assert e.value.code == 2 and "device must be a Warp device" in capsys.readouterr().err
