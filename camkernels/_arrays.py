@@ -83,7 +83,7 @@ def rows(x: Any, start: int, stop: int, device: str):
         return wp.array(x[start:stop], dtype=dt, device=device, copy=not device.startswith("cpu"))
     if stop <= start:  # Warp arrays refuse empty slices
         return wp.empty((0, x.shape[1]), dtype=x.dtype, device=device)
-    part = x[start:stop]
+    part = x if start == 0 and stop == x.shape[0] else x[start:stop]  # slicing costs host time
     if str(part.device) != device:
         part = wp.clone(part, device=device)
     return part

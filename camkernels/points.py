@@ -329,7 +329,7 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
                 b.fill_(int(np.iinfo(np.int64).max))
         if len(parts) > 1 and args.k > 1 and spare is None:
             spare = wp.empty_like(keys)
-        perm = order[start:stop] if order is not None else _no_order(dev)
+        perm = _no_order(dev) if order is None else order if stop - start == n else order[start:stop]
         kind = args.cameras[0].kind, arr.dtype
         if args.k == 1 and args.radius == 0.0 and m == 1:  # RENDER1: one camera
             per = POINTS_PER_THREAD[_device_kind(dev)]["array" if order is None else "prepared"]
