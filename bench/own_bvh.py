@@ -413,21 +413,21 @@ def own_tree_caster(regs: int, block: int, vector: bool = False):
                         c = int(0)
                     elif h1:
                         c = int(1)
-                    if c >= 0:
+                    if c >= 0:  # (selects, not ln[c]: a dynamic index puts ln in local memory)
                         ln = node(links, cur)
-                        cnt = ln[2 + c]
-                        cur = ln[c]
+                        cnt = wp.where(c == 0, ln[2], ln[3])
+                        cur = wp.where(c == 0, ln[0], ln[1])
                         nxt = 1
                 if nxt == 0:  # pop the nearest postponed child still within the limit
                     go = int(0)
                     while go == 0 and sp > 0:
                         sp -= 1
-                        j = stack[sp] / 2
-                        cj = stack[sp] - 2 * j
+                        j = stack[sp] >> 1
+                        cj = stack[sp] & 1
                         if pop_ok(boxes, j, cj, org, rcp, maxd):
                             ln = node(links, j)
-                            cur = ln[cj]
-                            cnt = ln[2 + cj]
+                            cur = wp.where(cj == 0, ln[0], ln[1])
+                            cnt = wp.where(cj == 0, ln[2], ln[3])
                             go = int(1)
             if won >= 0:
                 h = km.row_hit(O, D, rows, won, cull)

@@ -31,7 +31,7 @@ LIBRARY_CAPS = [72, 96]
 RAYCAST_TILES = [(4, 8)]
 #: Register caps of the own-tree caster, and builder settings of the trees it is tried on
 #: (``own_bvh.build``; the first: the defaults).
-OWN_CAPS = [80, 96]
+OWN_CAPS = [80, 96, 128]
 TREES = [{}, {"leaf_max": 8, "step_cost": 2.0}]
 #: Warp BVHs (constructor, leaf_size) the library's caster is timed on besides its own tree
 #: (``camkernels.mesh``: SAH, ``BVH_LEAF_SIZE``), and the ``wp.Mesh`` BVHs of the bare query.
