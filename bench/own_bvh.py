@@ -4,8 +4,8 @@ in numpy by binned surface-area heuristic, laid out for a nearest-child-first tr
 holds both children's boxes; a child is a node or a run of leaf positions), and the library's
 ray caster with Warp's ``wp.Bvh`` query replaced by a traversal of that tree. Bit-identical to the
 library on the CPU and on an H100, as fast as Warp's traversal on the CPU, but slower on the H100
-(0.79-0.89 ms with scalar node loads, 0.73 ms at best with the 16-byte loads of ``vector=True``,
-against 0.65-0.66 ms for 10^6 faces at 1920x1080; RESULTS, 26th and 27th visits);
+(0.79-0.89 ms with scalar node loads, 0.69 ms at best with the 16-byte loads of ``vector=True``,
+against 0.65-0.66 ms for 10^6 faces at 1920x1080; RESULTS, 26th to 28th visits);
 ``bench/tuning.py raycast`` times it beside the library. Not part of the package.
 
     tree = build(lo, hi)                 # lo, hi: (n, 3) float32 boxes (DeviceMesh.boxes())
