@@ -80,6 +80,13 @@ def rotation(x: Any, name: str = "R", dim: int = 3, tol: float = 1e-9) -> np.nda
     return r
 
 
+def flag(x: Any, name: str) -> bool:
+    """A bool (Python or numpy)."""
+    if not isinstance(x, (bool, np.bool_)):
+        raise TypeError(f"{name} must be a bool, got {type(x).__name__}")
+    return bool(x)
+
+
 def near_far(near: Any, far: Any) -> tuple[float, float]:
     """Depth clip range; ``None`` means unbounded on that side. Infinite bounds are allowed."""
     lo = -np.inf if near is None else _bound(near, "near")

@@ -241,8 +241,8 @@ def render_mesh(vertices: Any, faces: Any, camera: Any, width: int, height: int 
     args = _render_args.render_args(camera, width, height, near=near, far=far)
     if len(args.cameras) * args.width * args.height > 2**31 - 1:
         raise ValueError("cameras x height x width must be < 2**31 pixels: render the batch in parts")
-    if not isinstance(cull_backfaces, (bool, np.bool_)):
-        raise TypeError(f"cull_backfaces must be a bool, got {type(cull_backfaces).__name__}")
+    cull_backfaces = _checks.flag(cull_backfaces, "cull_backfaces")
+    as_numpy = _checks.flag(as_numpy, "as_numpy")
     if method not in ("auto", "raster", "raycast"):
         raise ValueError(f"method must be 'auto', 'raster' or 'raycast', got {method!r}")
     cams = args.cameras

@@ -232,6 +232,7 @@ def project_points(points: Any, camera: Any, *, near: float | None = None,
     """
     cams, batched = _render_args.cameras_arg(camera)
     lo, hi = _checks.near_far(near, far)
+    as_numpy = _checks.flag(as_numpy, "as_numpy")
     dim = cams[0].world_dim
     pts, order, dev = _points_arg(points, dim, device, cams[0])
     wp = _arrays.warp()
@@ -292,6 +293,7 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
         empty, shape ``([M,] H, W[, k])`` (line camera ``([M,] W[, k])``).
     """
     args = _render_args.render_args(camera, width, height, radius=radius, k=k, near=near, far=far)
+    as_numpy = _checks.flag(as_numpy, "as_numpy")
     dim = args.cameras[0].world_dim
     pts, order, dev = _points_arg(points, dim, device, args.cameras[0])
     n, m = _arrays.n_rows(pts), len(args.cameras)

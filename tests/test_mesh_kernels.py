@@ -249,6 +249,7 @@ def test_outputs_as_warp_arrays(device):
     (dict(faces=np.array([[0.0, 1.0, 2.0]])), TypeError, "integer dtype"),
     (dict(faces=[[0, 1, 2], [0, 1]]), TypeError, "faces must be an integer array"),
     (dict(cull_backfaces=1), TypeError, "cull_backfaces must be a bool"),
+    (dict(as_numpy=0), TypeError, "as_numpy must be a bool"),
     (dict(device="gpu:9"), ValueError, "device must be a Warp device"),
 ])
 def test_api_bad_arguments(bad, exc, match):

@@ -489,6 +489,7 @@ def test_prepared_points_bad_arguments():
     (dict(points=np.zeros((4, 3), np.int64)), TypeError, "floating-point"),
     (dict(width=4096, height=4096, k=64, camera=[ck.Pinhole.from_intrinsics(f=1)] * 3), ValueError,
      "slots"),
+    (dict(as_numpy="no"), TypeError, "as_numpy must be a bool"),
 ])
 def test_api_bad_arguments(bad, exc, match):
     args = dict(points=np.zeros((4, 3)), camera=ck.Pinhole.from_intrinsics(f=1), width=4, height=4)
@@ -496,6 +497,7 @@ def test_api_bad_arguments(bad, exc, match):
     with pytest.raises(exc, match=match):
         ck.render_points(args.pop("points"), args.pop("camera"), args.pop("width"), args.pop("height"),
                          **args)
-    if "points" in bad:
+    if "points" in bad or "as_numpy" in bad:
         with pytest.raises(exc, match=match):
-            ck.project_points(bad["points"], ck.Pinhole.from_intrinsics(f=1))
+            ck.project_points(bad.get("points", np.zeros((4, 3))), ck.Pinhole.from_intrinsics(f=1),
+                              as_numpy=bad.get("as_numpy", True))
