@@ -479,7 +479,8 @@ def test_ray_caster_faces_beyond_float32_and_huge_ray_directions(device):
 
 
 def shifted_cameras(W, H, o):
-    """Pinhole, ScaledOrthographic and LinearPushbroom cameras of the default scene moved by o."""
+    """Pinhole, ScaledOrthographic, LinearPushbroom and ParaPerspective cameras of the default
+    scene moved by o."""
     R, t = ck.geometry.look_at(np.array([0.4, -1.6, -3.2]) + o, o, up=(0.0, -1.0, 0.0))
     f = 1.4 * W
     pin = ck.Pinhole.from_intrinsics(f=f, cx=W / 2, cy=H / 2, R=R, t=t)
@@ -487,7 +488,7 @@ def shifted_cameras(W, H, o):
     vx = 2.4 / W
     C0 = R.T @ np.array([-vx * W / 2, 0.0, -3.6]) + o
     push = ck.LinearPushbroom.from_motion(C0, R.T @ np.array([vx, 0.0, 0.0]), R, f=f, cv=H / 2)
-    return [pin, ortho, push]
+    return [pin, ortho, push, ck.ParaPerspective.from_pinhole(pin, 3.6)]
 
 
 @pytest.mark.parametrize("device", DEVICES)
