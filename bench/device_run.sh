@@ -8,6 +8,7 @@
 # (.device/warpcache: CUDA kernels precompiled here by `python bench/device_prep.py`)
 #   3. (nothing to carry):                                   bash bench/device_run.sh bench
 #   (or "profile": ncu on the ray caster and the point render, compute-sanitizer memcheck;
+#    "memcheck": the memcheck alone;
 #    "tune": bench/tuning.py's ray caster variants, precompiled with
 #    `python bench/device_prep.py --tuning`). Several modes may be given: device_run.sh tune tests
 # Warp's CPU compiler is unpacked too, so the tests compare cpu and cuda:0 in one process.
@@ -63,8 +64,7 @@ if has quick; then
 fi
 if has profile; then
   # Nsight Compute on one launch each of the ray caster and the point render kernel (speed of
-  # light, memory workload, occupancy, launch statistics), then compute-sanitizer memcheck on a
-  # small render of every model and both mesh methods (out-of-bounds or misaligned accesses)
+  # light, memory workload, occupancy, launch statistics); the memcheck below follows
   S="--section SpeedOfLight --section MemoryWorkloadAnalysis --section Occupancy --section LaunchStats"
   timeout 60 ncu --clock-control none --kernel-name regex:raycast --launch-skip 2 --launch-count 1 $S \
     python3 bench/mesh.py --device cuda:0 --faces 1000000 --width 1920 --height 1080 --methods raycast \
@@ -72,20 +72,29 @@ if has profile; then
   timeout 60 ncu --clock-control none --kernel-name regex:render --launch-skip 2 --launch-count 1 $S \
     python3 bench/points.py --device cuda:0 --n 100000000 --width 1920 --height 1080 --repeats 1 \
     --warmup 2 --reference-max 0 --baselines none > "$OUT/ncu_points.txt" 2>&1; echo "ncu points rc=$?"
-  timeout 90 compute-sanitizer --tool memcheck --leak-check no python3 -c "
+  grep -E "Duration|Memory Throughput|DRAM Throughput|L2 Hit|L1/TEX Hit|Achieved Occupancy|Theoretical Occupancy|Registers Per|Local Memory|Compute \(SM\) Throughput" "$OUT"/ncu_*.txt
+fi
+if has profile || has memcheck; then
+  # compute-sanitizer memcheck on a small render of every model: points (k = 3 with splats, k = 1
+  # from an array and from a prepared cloud) and both mesh methods (out-of-bounds or misaligned
+  # accesses)
+  timeout 100 compute-sanitizer --tool memcheck --leak-check no python3 -c "
 import camkernels as ck
 cams = ck.scenes.default_cameras(32, 24)
 V, F = ck.scenes.default_mesh()
 P2, S2 = ck.scenes.default_polygon_2d()
+dp = ck.prepare_points(ck.scenes.default_points(2000), device='cuda:0')
 for name, c in cams.items():
     two = c.world_dim == 2
     X = ck.scenes.default_points_2d(2000) if two else ck.scenes.default_points(2000)
     ck.render_points(X, c, 32, None if two else 24, k=3, radius=1.5, device='cuda:0')
+    ck.render_points(X, c, 32, None if two else 24, device='cuda:0')
+    if not two:
+        ck.render_points(dp, c, 32, 24)
     for m in (['raycast'] if two or c.kind not in ('pinhole', 'projective_at_infinity', 'affine') else ['raster', 'raycast']):
         ck.render_mesh(P2 if two else V, S2 if two else F, c, 32, None if two else 24, method=m, device='cuda:0')
 print('memcheck script done')
-" > "$OUT/memcheck.txt" 2>&1; echo "memcheck rc=$?"; tail -n 5 "$OUT/memcheck.txt"
-  grep -E "Duration|Memory Throughput|DRAM Throughput|L2 Hit|L1/TEX Hit|Achieved Occupancy|Theoretical Occupancy|Registers Per|Local Memory|Compute \(SM\) Throughput" "$OUT"/ncu_*.txt
+" > "$OUT/memcheck.txt" 2>&1; echo "memcheck rc=$?"; tail -n 4 "$OUT/memcheck.txt"
 fi
 if has bench; then
   P="python3 bench/points.py --device cuda:0 --reference-max 0 --repeats 20"
