@@ -44,6 +44,8 @@ class DeviceMesh:
         vertices: (V, 3) float64 numpy copy ((V, 2) for 2D segment meshes).
         faces: (F, 3) int64 numpy copy ((F, 2) segments).
         device: the Warp device name.
+        centre: (3,) float64 centre of the mesh's box (world units); the ray casters' float32
+            BVH boxes and rays are relative to it.
         bvh_build_ms: time of the BVH build in milliseconds (None until built).
     """
 
