@@ -24,7 +24,7 @@ for mod in (kp, km, kk):
         print(path)
     # and for the CPU (x86-64 there as here), so the cpu/cuda agreement tests start at once
     wp.load_module(mod, device="cpu")
-for mod in (km.RAYCAST["stage"].module, km.curvecast.module):  # the casters' own modules
+for mod in (km.RAYCAST["stage"].module, km.curvecast.module):  # (RAYCAST_FILTERED: the same module)  # the casters' own modules
     for path in wp.compile_aot_module(mod, arch=90, use_ptx=False):
         print(path)
     wp.load_module(mod, device="cpu")
@@ -34,7 +34,7 @@ if "--tuning" in sys.argv:  # the ray caster variants of bench/tuning.py, one mo
 
     import points_probe  # noqa: E402
 
-    kernels = list(tuning.raycast_variants().values())
+    kernels = list(tuning.raycast_variants().values()) + tuning.filtered_variants()
     kernels += list(tuning.curvecast_variants().values())
     for mod in [k.module for k in kernels] + [points_probe]:
         for path in wp.compile_aot_module(mod, arch=90, use_ptx=False):

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import statistics
 import sys
 import time
@@ -32,6 +33,8 @@ RAYCAST_TILES = [(4, 8)]
 #: Register caps of the own-tree caster, and builder settings of the trees it is tried on
 #: (``own_bvh.build``; the first: the defaults).
 OWN_CAPS = [80, 96, 128]
+#: Register caps of the library's filtered caster (``kernels/mesh.py`` ``RAYCAST_FILTERED``).
+FILTERED_CAPS = [48, 56, 64, 72, 80]
 TREES = [{}, {"leaf_max": 8, "step_cost": 2.0}]
 #: Warp BVHs (constructor, leaf_size) the library's caster is timed on besides its own tree
 #: (``camkernels.mesh``: SAH, ``BVH_LEAF_SIZE``), and the ``wp.Mesh`` BVHs of the bare query.
@@ -86,6 +89,15 @@ def raycast_variants() -> dict:
     return out
 
 
+def filtered_variants() -> list:
+    """The library's filtered caster (pinhole family) at each of FILTERED_CAPS, a module each."""
+    from camkernels.kernels import mesh as km
+
+    return [km._make_raycast_filtered(km.ray_from_stage, km.RayStage, module="unique", cuda_max_registers=regs,
+                                      module_options={"fuse_fp": False, "block_dim": km.RAYCAST_BLOCK_DIM})
+            for regs in FILTERED_CAPS]
+
+
 def build_ms(fn, sync) -> tuple:
     """(fn(), wall ms of the call with the device synchronised before and after)."""
     sync()
@@ -135,6 +147,8 @@ def tune_raycast(a, dev, sync, rows) -> None:
     want = ck.render_mesh(dm, None, cam, a.width, a.height, method="raycast")
 
     def record(what, fn, out):
+        if what != ("library", km.RAYCAST_MAX_REGISTERS, km.RAYCAST_TILE) and not re.search(a.only, str(what)):
+            return
         wall, total_ms, per = gpu_ms(fn, a.repeats, sync)
         res = fn() or out
         f = res[1].numpy().reshape(want.face.shape)
@@ -156,6 +170,10 @@ def tune_raycast(a, dev, sync, rows) -> None:
         km.RAYCAST_TILE = tile
         record(("library", km.RAYCAST_MAX_REGISTERS, tile), library, None)
     km.RAYCAST_TILE = saved_tile
+    saved_filter = dict(ck.mesh.RAY_FILTER)
+    ck.mesh.RAY_FILTER.update(cpu=False, cuda=False)
+    record(("library_exact", km.RAYCAST_MAX_REGISTERS, km.RAYCAST_TILE), library, None)
+    ck.mesh.RAY_FILTER.update(saved_filter)
     args = ck._render_args.render_args(cam, a.width, a.height)
     span = wp.array([ck.mesh._depth_span(cam, dm.bounds, args.near, args.far)], dtype=wp.float64, device=dev)
     _, params = ck.mesh._ray_params([cam], dev)
@@ -166,6 +184,7 @@ def tune_raycast(a, dev, sync, rows) -> None:
     out = (wp.empty(n, dtype=wp.float32, device=dev), wp.empty(n, dtype=wp.int64, device=dev),
            wp.empty((n, 3), dtype=wp.float32, device=dev))
     common = [params, span, box[0], box[1], box[2], a.width, a.height, args.near, args.far, lo, hi, 0, tiles, 0, *out]
+    common_exact = [*common[:-3], 0, *common[-3:]]  # the exact caster's redo argument
     block = {"block_dim": km.RAYCAST_BLOCK_DIM} if dev.startswith("cuda") else {}
     lb, ub = dm.boxes()
     trees = []
@@ -176,17 +195,28 @@ def tune_raycast(a, dev, sync, rows) -> None:
               f"depth {tree.depth}", flush=True)
         trees.append((opts, own_bvh.upload(dm, tree), own_bvh.upload(dm, tree, vector=True)))
     for ctor, leaf in WARP_TREES:
+        if not re.search(a.only, str(("library", km.RAYCAST_MAX_REGISTERS, ctor, leaf))):
+            continue
         tree, ms = build_ms(lambda: wp.Bvh(wp.array(lb, dtype=wp.vec3f, device=dev),  # noqa: B023
                                            wp.array(ub, dtype=wp.vec3f, device=dev),
                                            constructor=ctor, leaf_size=leaf), sync)  # noqa: B023
         print(f"Warp {ctor} BVH, leaves of {leaf}: build {ms:.0f} ms", flush=True)
-        inputs = [dm.rows(), items, wp.uint64(tree.id), *common]
+        inputs = [dm.rows(), items, wp.uint64(tree.id), *common_exact]
         record(("library", km.RAYCAST_MAX_REGISTERS, ctor, leaf), lambda: wp.launch(  # noqa: B023
             km.RAYCAST["stage"], dim=total, device=dev, inputs=inputs, **block), out)  # noqa: B023
+    for regs, kern in zip(FILTERED_CAPS, filtered_variants()):  # with the exact caster's redo launch
+        finputs = [dm.rows(), items, wp.uint64(bvh.id), dm.rows32(), *common]
+        einputs = [dm.rows(), items, wp.uint64(bvh.id), *common[:-3], 1, *common[-3:]]
+
+        def both(kern=kern, finputs=finputs, einputs=einputs):
+            wp.launch(kern, dim=total, device=dev, inputs=finputs, **block)
+            wp.launch(km.RAYCAST["stage"], dim=total, device=dev, inputs=einputs, **block)
+
+        record(("library_filtered", regs), both, out)
     for key, kern in raycast_variants().items():
         runs = []
         if key[0] == "library":
-            runs.append((key, [dm.rows(), items, wp.uint64(bvh.id), *common]))
+            runs.append((key, [dm.rows(), items, wp.uint64(bvh.id), *common_exact]))
         elif key[0] == "own_tree":
             runs += [((*key, str(opts)), [*arrays, *common]) for opts, arrays, _ in trees]
         elif key[0] == "own_tree_vector":
@@ -276,6 +306,8 @@ def main(argv=None) -> int:
     ap.add_argument("--height", type=int, default=1080)
     ap.add_argument("--repeats", type=int, default=15)
     ap.add_argument("--json")
+    ap.add_argument("--only", default="", help="regex: time only the ray-caster variants whose label "
+                    "matches (the library as committed always runs)")
     a = ap.parse_args(argv)
 
     import warp as wp

@@ -28,6 +28,13 @@ _BOX_PAD = 1e-6  # relative enlargement of the float32 BVH boxes around the floa
 _BOX_PAD64 = 1e-12  # the same relative to the world coordinates of the boxes' centre
 #: Faces a leaf of the BVH holds at most (``wp.Bvh``'s ``leaf_size``).
 BVH_LEAF_SIZE = 1
+#: Per device kind: whether triangle meshes are ray cast by the float32-filtered caster first
+#: (``kernels/mesh.py`` ``_FILTER_TRAVERSE``: a float32 traversal whose triangle test has rigorous
+#: error bounds, float64 tests of its possible hits only; the exact caster redoes the pixels it
+#: leaves) or by the exact caster alone (every candidate tested in float64). Both give the same
+#: buffers bit for bit; the filter is faster on CUDA (an H100, 10^6 faces at 1920 x 1080: see
+#: bench/RESULTS.md) and slower on the CPU, where float64 costs no more than float32.
+RAY_FILTER = {"cpu": False, "cuda": True}
 
 
 def _kernels():
@@ -83,6 +90,7 @@ class DeviceMesh:
             self.centre[:dim] = 0.5 * self.bounds[0] + 0.5 * self.bounds[1]
         self._bvh = None
         self._rows = None
+        self._rows32 = None
         self._frame = None  # (key, frame data) of the last camera-frame BVH (para-perspective)
         self._lock = threading.Lock()  # threads sharing the mesh build each of these once
         self.bvh_build_ms: float | None = None
@@ -164,6 +172,26 @@ class DeviceMesh:
                 self._rows = wp.array(P if len(P) else np.zeros((1, width)), dtype=wp.float64,
                                       device=self.device)
             return self._rows
+
+
+    def rows32(self):
+        """(3 items,) vec4f Warp array for the float32-filtered ray caster: BVH item r's triangle
+        as rows 3r, 3r + 1, 3r + 2: X0 - centre, X1 - X0, X2 - X0 (the float64 differences rounded
+        to float32), each with its L1 norm, rounded up, in w (one zero triangle when no face is
+        valid). Triangle meshes only."""
+        with self._lock:
+            if self._rows32 is None:
+                wp = _arrays.warp()
+                X = self.vertices[self.faces[self.valid_faces]]
+                out = np.zeros((max(len(X), 1), 3, 4), np.float32)
+                with np.errstate(over="ignore", invalid="ignore"):
+                    for k, w in enumerate((X[:, 0] - self.centre, X[:, 1] - X[:, 0], X[:, 2] - X[:, 0])):
+                        w32 = w.astype(np.float32)  # beyond float32's range: inf, the filter's unsure case
+                        out[:len(X), k, :3] = w32
+                        n = np.abs(w32.astype(np.float64)).sum(1) * (1.0 + 2.0 ** -20)
+                        out[:len(X), k, 3] = np.nextafter(n.astype(np.float32), np.float32(np.inf))
+                self._rows32 = wp.array(out.reshape(-1, 4), dtype=wp.vec4f, device=self.device)
+            return self._rows32
 
 
 def prepare_mesh(vertices: Any, faces: Any = None, *, device: str | None = None,
@@ -408,12 +436,25 @@ def _raycast(mesh: DeviceMesh, cams, args, cull, empty_mesh, depth, face, bary) 
     span_arr = _ray_spans(mesh, cams, args, empty_mesh)
     tiles, total = _ray_tiles(m, W, H)
     block = {"block_dim": km.RAYCAST_BLOCK_DIM} if dev.startswith("cuda") else {}
-    _cpu.run([partial(wp.launch, km.RAYCAST[which], dim=b - a,
-                      inputs=[rows, items, wp.uint64(bvh_id), params, span_arr, box[0],
-                              box[1], box[2], W, H, args.near, args.far, lo, hi, int(cull), tiles, a,
-                              depth, face, bary], device=dev, **block)
-              for a, b in _cpu.ranges(total, dev, min_work=_cpu.MIN_WORK // 8)],
-             [km.RAYCAST[which].module], dev)
+    common = [params, span_arr, box[0], box[1], box[2], W, H, args.near, args.far, lo, hi, int(cull), tiles]
+    exact = km.RAYCAST[which]
+    if empty_mesh or mesh.world_dim != 3 or not RAY_FILTER["cuda" if dev.startswith("cuda") else "cpu"]:
+        tasks = [partial(wp.launch, exact, dim=b - a, inputs=[rows, items, wp.uint64(bvh_id), *common, a, 0,
+                                                             depth, face, bary], device=dev, **block)
+                 for a, b in _cpu.ranges(total, dev, min_work=_cpu.MIN_WORK // 8)]
+        _cpu.run(tasks, [exact.module], dev)
+        return
+    filtered = km.RAYCAST_FILTERED[which]
+    rows32 = mesh.rows32()
+
+    def cast(a: int, b: int) -> None:  # the filtered caster, then the exact one on what it left
+        wp.launch(filtered, dim=b - a, inputs=[rows, items, wp.uint64(bvh_id), rows32, *common, a, depth,
+                                               face, bary], device=dev, **block)
+        wp.launch(exact, dim=b - a, inputs=[rows, items, wp.uint64(bvh_id), *common, a, 1, depth, face,
+                                            bary], device=dev, **block)
+
+    _cpu.run([partial(cast, a, b) for a, b in _cpu.ranges(total, dev, min_work=_cpu.MIN_WORK // 8)],
+             [exact.module], dev)
 
 
 def _ray_spans(mesh: DeviceMesh, cams, args, empty_mesh: bool):

@@ -12,7 +12,10 @@ Work is split in 8x8-pixel tiles of each face's bounding box, one thread per til
 Ray casters: a float32 BVH over slightly enlarged face boxes finds the candidates; each is tested
 with the reference's float64 formulas, written out in the same order, on its float64 vertices
 packed in one row per BVH item, and the smallest (depth32, face) wins; the traversal limit
-shrinks as hits are found.
+shrinks as hits are found. The filtered caster (triangle meshes on CUDA) traverses in float32
+only, nearest child first, testing each candidate in float32 with a rigorous error bound: a
+triangle it rejects is one the float64 test rejects, so only its at most two possible hits are
+tested in float64 after the traversal, and pixels with more go to the exact caster again.
 """
 
 import warp as wp
@@ -501,14 +504,17 @@ def _make_raycast(ray, Params, **options):
                 cams: wp.array(dtype=Params), span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d,
                 box_hi: wp.vec3d, centre: wp.vec3d, width: int, height: int, near: wp.float64,
                 far: wp.float64, lo: wp.float64, hi: wp.float64, cull: int, tiles: wp.vec4i,
-                t0: int, depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
+                t0: int, redo: int, depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
                 bary: wp.array2d(dtype=wp.float32)):
-        """One ray per pixel centre (thread t0 + tid: ``tile_pixel``); the nearest exact float64 hit."""
+        """One ray per pixel centre (thread t0 + tid: ``tile_pixel``); the nearest exact float64 hit.
+        redo != 0: only the pixels the filtered caster left (face REDO), within its limit."""
         p = tile_pixel(wp.tid() + t0, tiles, width, height)
         if p[1] < 0:
             return
         ci = p[0]
         i = (ci * height + p[1]) * width + p[2]
+        if redo != 0 and face[i] != REDO:
+            return
         rd = ray(cams[ci], wp.float64(p[2]) + wp.float64(0.5), wp.float64(p[1]) + wp.float64(0.5))
         O = wp.vec3d(rd[0, 0], rd[0, 1], rd[0, 2])
         D = wp.vec3d(rd[1, 0], rd[1, 1], rd[1, 2])
@@ -522,6 +528,8 @@ def _make_raycast(ray, Params, **options):
             start = (O + s0 * D) - centre  # the BVH's boxes are relative to the centre
             margin = wp.float64(1e-5) * (ONE + wp.abs(s0) + wp.abs(s1))
             maxd = wp.float32((s1 - s0) + margin)
+            if redo != 0:  # the filter's limit (along the unit direction), in depth, rounded up
+                maxd = wp.min(maxd, wp.float32(wp.float64(depth[i]) / ray_length(D) * wp.float64(1.000001)))
             query = wp.bvh_query_ray(bvh, wp.vec3f(wp.float32(start[0]), wp.float32(start[1]), wp.float32(start[2])),
                                      wp.vec3f(wp.float32(D[0]), wp.float32(D[1]), wp.float32(D[2])))
             item = int(0)
@@ -539,6 +547,269 @@ def _make_raycast(ray, Params, **options):
         write_hit(i, best, bb, depth, face, bary)
 
     return raycast
+
+
+#: The float32 filter's relative error factor (its first-order bound is about 13 u: inputs rounded
+#: once or twice, three products and two sums a term) and the unit roundoffs: its test rejects a
+#: triangle only where the float64 test rejects it too.
+FILTER_KAPPA = 64.0
+_U32 = 2.0 ** -24
+_U64 = 2.0 ** -53
+#: Marks, in ``face``, a pixel the filtered caster leaves to the exact one (more possible hits than
+#: its two slots; ``depth`` then holds its limit).
+REDO = wp.constant(wp.int64(-2))
+
+# The filtered traversal, in C++ over Warp's own BVH (``wp.Bvh``: nodes as two packed halves,
+# leaves as ranges of ``primitive_indices``): nearest child first, a stack of packed nodes, every
+# box test Warp's ``intersect_ray_aabb`` on the float32 ray (org + t e, e a unit vector) with the
+# limit maxd, and each leaf triangle tested in float32 against rows32 (X0 - centre, X1 - X0,
+# X2 - X0, L1 norms in w). Moeller-Trumbore without the division: det = e1 . (e x e2),
+# U = T . (e x e2), V = e . (T x e1), S = e2 . (T x e1) with T = org - (X0 - centre); each computed
+# value is within FILTER_KAPPA u of the product of its factors' L1 norms of the float64 test's
+# (ka: the triangle's share, kb: the ray's), so a triangle with U, V or det - U - V below minus
+# its bound (signs taken from det) is a miss for the float64 test too; with |det| above its bound,
+# t = S / det lies in [t - et, t + et]. A possible hit within the limit takes a slot (or a slot
+# whose hit starts beyond the limit); a certain one (inside by more than the bounds, strictly
+# inside the clipped span by the margin m32) lowers the limit to its t + et + m32. Returns
+# (slot 0, slot 1, overflow, limit bits); overflow: more possible hits than slots, or a stack
+# deeper than 32.
+_FILTER_TRAVERSE = r"""
+    const wp::BVH b = wp::bvh_get(bvh);
+    const float inf = INFINITY;
+    const float ka = %(ka)s;
+    const float sq3 = 1.7320509f;
+    const float tiny = 1.0e-37f;
+    uint64_t stack[32];
+    int sp = 0;
+    int c0 = -1, c1 = -1, over = 0;
+    float l0 = 0.0f, l1 = 0.0f;
+    const float* rw = reinterpret_cast<const float*>(rows32.data);
+    auto half = [&](const wp::BVHPackedNodeHalf* nodes, int k, float& x, float& y, float& z, unsigned int& w) {
+#if defined(__CUDA_ARCH__)
+        const float4 f = __ldg(reinterpret_cast<const float4*>(nodes) + k);
+        x = f.x; y = f.y; z = f.z; w = __float_as_uint(f.w);
+#else
+        const wp::BVHPackedNodeHalf n = nodes[k];
+        x = n.x; y = n.y; z = n.z; w = n.i | (n.b << 31);
+#endif
+    };
+    auto row = [&](int k, float& x, float& y, float& z, float& w) {
+#if defined(__CUDA_ARCH__)
+        const float4 f = __ldg(reinterpret_cast<const float4*>(rw) + k);
+        x = f.x; y = f.y; z = f.z; w = f.w;
+#else
+        x = rw[4 * k]; y = rw[4 * k + 1]; z = rw[4 * k + 2]; w = rw[4 * k + 3];
+#endif
+    };
+    // a node: (leaf flag << 62) | (upper half's link << 31) | lower half's link
+    auto pack = [](unsigned int lw, unsigned int uw) -> uint64_t {
+        return ((uint64_t)(lw >> 31) << 62) | ((uint64_t)(uw & 0x7fffffffu) << 31) | (uint64_t)(lw & 0x7fffffffu);
+    };
+    float lx, ly, lz, ux, uy, uz;
+    unsigned int lw, uw;
+    const int root = *b.root;
+    half(b.node_lowers, root, lx, ly, lz, lw);
+    half(b.node_uppers, root, ux, uy, uz, uw);
+    uint64_t node = pack(lw, uw);
+    for (;;) {
+        const int first = (int)(node & 0x7fffffffu);
+        const int second = (int)((node >> 31) & 0x7fffffffu);
+        if ((node >> 62) != 0) {
+            for (int pc = first; pc < second; ++pc) {
+                const int prim = b.primitive_indices[pc];
+                float ax, ay, az, na, bx, by, bz, n1, cx, cy, cz, n2;
+                row(3 * prim, ax, ay, az, na);
+                row(3 * prim + 1, bx, by, bz, n1);
+                row(3 * prim + 2, cx, cy, cz, n2);
+                const float px = e[1] * cz - e[2] * cy, py = e[2] * cx - e[0] * cz, pz = e[0] * cy - e[1] * cx;
+                const float det = bx * px + by * py + bz * pz;
+                const float tx = org[0] - ax, ty = org[1] - ay, tz = org[2] - az;
+                const float U = tx * px + ty * py + tz * pz;
+                const float qx = ty * bz - tz * by, qy = tz * bx - tx * bz, qz = tx * by - ty * bx;
+                const float V = e[0] * qx + e[1] * qy + e[2] * qz;
+                const float S = cx * qx + cy * qy + cz * qz;
+                const float n12 = n1 * n2;
+                const float g = ka * na + kb;
+                const float gn = sq3 * g;
+                const float ed = sq3 * ka * n12 + tiny;
+                const float eU = gn * n2 + tiny, eV = gn * n1 + tiny, eS = g * n12 + tiny;
+                const float eW = (ed + eU) + eV;
+                float lo = -inf, hi = inf;
+                bool sure = false;
+                if (wp::abs(det) > ed) {  // false for NaN: a possible hit, t unknown
+                    if (cull != 0 && det < 0.0f)
+                        continue;
+                    const float sg = det > 0.0f ? 1.0f : -1.0f;
+                    const float sU = sg * U, sV = sg * V, sW = sg * ((det - U) - V);
+                    if (sU < -eU || sV < -eV || sW < -eW)
+                        continue;
+                    const float t = S / det;
+                    const float et = (eS + wp::abs(t) * ed) / (wp::abs(det) - ed) + 1.0e-6f * wp::abs(t);
+                    if (t - et <= t + et) {
+                        lo = t - et;
+                        hi = t + et;
+                        sure = sU > eU && sV > eV && sW > eW;
+                    }
+                }
+                if (lo > maxd)
+                    continue;
+                if (sure && lo > m32 && hi < lim)
+                    maxd = wp::min(maxd, hi + m32);
+                if (c0 < 0 || l0 > maxd) {
+                    c0 = prim; l0 = lo;
+                } else if (c1 < 0 || l1 > maxd) {
+                    c1 = prim; l1 = lo;
+                } else {
+                    over = 1;
+                }
+            }
+            if (sp == 0)
+                break;
+            node = stack[--sp];
+            continue;
+        }
+        float a0x, a0y, a0z, b0x, b0y, b0z, a1x, a1y, a1z, b1x, b1y, b1z;
+        unsigned int w0l, w0u, w1l, w1u;
+        half(b.node_lowers, first, a0x, a0y, a0z, w0l);
+        half(b.node_uppers, first, b0x, b0y, b0z, w0u);
+        half(b.node_lowers, second, a1x, a1y, a1z, w1l);
+        half(b.node_uppers, second, b1x, b1y, b1z, w1u);
+        float t0 = inf, t1 = inf;
+        const bool h0 = wp::intersect_ray_aabb(org, rcp, wp::vec3(a0x, a0y, a0z), wp::vec3(b0x, b0y, b0z), t0) && !(t0 >= maxd);
+        const bool h1 = wp::intersect_ray_aabb(org, rcp, wp::vec3(a1x, a1y, a1z), wp::vec3(b1x, b1y, b1z), t1) && !(t1 >= maxd);
+        if (h0 && h1) {
+            if (sp >= 32) {
+                over = 1;
+                break;
+            }
+            const bool near0 = t0 <= t1;
+            stack[sp++] = near0 ? pack(w1l, w1u) : pack(w0l, w0u);
+            node = near0 ? pack(w0l, w0u) : pack(w1l, w1u);
+        } else if (h0) {
+            node = pack(w0l, w0u);
+        } else if (h1) {
+            node = pack(w1l, w1u);
+        } else {
+            if (sp == 0)
+                break;
+            node = stack[--sp];
+        }
+    }
+    if (c0 >= 0 && l0 > maxd)
+        c0 = -1;
+    if (c1 >= 0 && l1 > maxd)
+        c1 = -1;
+    union { float f; int i; } m;
+    m.f = maxd;
+    return wp::vec4i(c0, c1, over, m.i);
+""" % {"ka": repr(float(wp.float32(FILTER_KAPPA * (_U32 + _U64)))) + "f"}
+
+
+@wp.func_native(_FILTER_TRAVERSE)
+def filter_traverse(bvh: wp.uint64, rows32: wp.array(dtype=wp.vec4f), org: wp.vec3f, e: wp.vec3f,
+                    rcp: wp.vec3f, kb: wp.float32, cull: int, maxd: wp.float32, m32: wp.float32,
+                    lim: wp.float32) -> wp.vec4i:
+    """(slot 0, slot 1, overflow, limit bits) of the float32-filtered traversal (``_FILTER_TRAVERSE``)."""
+    ...
+
+
+@wp.func_native("""
+    union { int i; float f; } m;
+    m.i = x;
+    return m.f;
+""")
+def float_bits(x: int) -> wp.float32:
+    """The float32 whose bits are x."""
+    ...
+
+
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+    asm volatile("" : "+r"(x));
+#endif
+    return x;
+""")
+def opaque(x: int) -> int:
+    """x, hidden from the CUDA compiler: what is computed from it is not merged with the same
+    computation earlier in the kernel, so that computation's inputs need not stay live."""
+    ...
+
+
+@wp.func
+def ray_length(D: wp.vec3d) -> wp.float64:
+    """|D| without overflow or underflow (the largest component times the unit vector's length)."""
+    m = wp.max(wp.max(wp.abs(D[0]), wp.abs(D[1])), wp.abs(D[2]))
+    return m * wp.length(D / m)
+
+
+def _make_raycast_filtered(ray, Params, **options):
+    # The float32 traversal (filter_traverse) keeps no float64 state: the ray is computed again
+    # after it (from opaque inputs), for the float64 tests of its at most two possible hits; the
+    # winner's test gives the barycentrics. A pixel with more possible hits is left to the exact
+    # caster's redo launch (face REDO, depth its limit).
+    @wp.kernel(enable_backward=False, **options)
+    def raycast_filtered(rows: wp.array2d(dtype=wp.float64), items: wp.array(dtype=wp.int32), bvh: wp.uint64,
+                         rows32: wp.array(dtype=wp.vec4f), cams: wp.array(dtype=Params),
+                         span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d, box_hi: wp.vec3d,
+                         centre: wp.vec3d, width: int, height: int, near: wp.float64, far: wp.float64,
+                         lo: wp.float64, hi: wp.float64, cull: int, tiles: wp.vec4i, t0: int,
+                         depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
+                         bary: wp.array2d(dtype=wp.float32)):
+        """One ray per pixel centre: the float32-filtered traversal, then float64 tests of its hits."""
+        p = tile_pixel(wp.tid() + t0, tiles, width, height)
+        if p[1] < 0:
+            return
+        ci = p[0]
+        i = (ci * height + p[1]) * width + p[2]
+        rd = ray(cams[ci], wp.float64(p[2]) + wp.float64(0.5), wp.float64(p[1]) + wp.float64(0.5))
+        O = wp.vec3d(rd[0, 0], rd[0, 1], rd[0, 2])
+        D = wp.vec3d(rd[1, 0], rd[1, 1], rd[1, 2])
+        best = EMPTY
+        hb = wp.vec4d(ZERO, ZERO, ZERO, ZERO)
+        seg = clip_to_box(O, D, span[ci, 0], span[ci, 1], box_lo, box_hi)
+        s0 = seg[0]
+        s1 = seg[1]
+        m = wp.max(wp.max(wp.abs(D[0]), wp.abs(D[1])), wp.abs(D[2]))
+        if finite(O[0] + O[1] + O[2] + m) and m > ZERO and s0 <= s1:
+            start = (O + s0 * D) - centre  # BVH boxes are relative to the centre
+            org = wp.vec3f(wp.float32(start[0]), wp.float32(start[1]), wp.float32(start[2]))
+            nd = ray_length(D)
+            e = wp.vec3f(wp.float32(D[0] / nd), wp.float32(D[1] / nd), wp.float32(D[2] / nd))
+            rcp = wp.vec3f(wp.float32(1.0) / e[0], wp.float32(1.0) / e[1], wp.float32(1.0) / e[2])
+            margin = wp.float64(1e-5) * (ONE + wp.abs(s0) + wp.abs(s1))
+            maxd = wp.float32(((s1 - s0) + margin) * nd)
+            m32 = wp.float32(margin * nd)
+            lim = maxd - wp.float32(2.0) * m32
+            # the ray's share of the filter's bound: the float32 start point, and float64 rounding
+            # of the start point and of the float64 test (world magnitudes)
+            world = (((wp.abs(O[0]) + wp.abs(O[1])) + wp.abs(O[2])) + ((wp.abs(centre[0]) + wp.abs(centre[1])) + wp.abs(centre[2]))
+                     + wp.abs(s0) * ((wp.abs(D[0]) + wp.abs(D[1])) + wp.abs(D[2]))
+                     + ((wp.abs(start[0]) + wp.abs(start[1])) + wp.abs(start[2])))
+            no = (wp.abs(org[0]) + wp.abs(org[1])) + wp.abs(org[2])
+            kb = wp.float32(FILTER_KAPPA) * (wp.float32(_U32) * no + wp.float32(wp.float64(4.0 * _U64) * world))
+            c = filter_traverse(bvh, rows32, org, e, rcp, kb, cull, maxd, m32, lim)
+            if c[2] != 0:
+                depth[i] = float_bits(c[3])
+                face[i] = REDO
+                return
+            cj = opaque(ci)
+            rd = ray(cams[cj], wp.float64(opaque(p[2])) + wp.float64(0.5), wp.float64(opaque(p[1])) + wp.float64(0.5))
+            O = wp.vec3d(rd[0, 0], rd[0, 1], rd[0, 2])
+            D = wp.vec3d(rd[1, 0], rd[1, 1], rd[1, 2])
+            for k in range(2):
+                r = c[k]
+                if r >= 0:
+                    h = hit_triangle(O, D, wp.vec3d(rows[r, 0], rows[r, 1], rows[r, 2]),
+                                     wp.vec3d(rows[r, 3], rows[r, 4], rows[r, 5]),
+                                     wp.vec3d(rows[r, 6], rows[r, 7], rows[r, 8]), cull)
+                    if accept(h[0], lo, hi, near, far):
+                        key = hit_key(h[0], items[r])
+                        if key < best:
+                            best = key
+                            hb = h
+        write_hit(i, best, wp.vec3d(hb[1], hb[2], hb[3]), depth, face, bary)
+
+    return raycast_filtered
 
 
 #: The ray casters have a module of their own, compiled for blocks of RAYCAST_BLOCK_DIM threads
@@ -561,6 +832,14 @@ _RAYCAST_OPTIONS = {"module": RAYCAST_MODULE, "cuda_max_registers": RAYCAST_MAX_
 RAYCAST = {
     "stage": _make_raycast(ray_from_stage, RayStage, **_RAYCAST_OPTIONS),
     "projective_at_infinity": _make_raycast(ray_at_infinity, InfRays, **_RAYCAST_OPTIONS),
+}
+#: The filtered casters (triangle meshes on CUDA; ``camkernels.mesh.RAY_FILTER``), same module,
+#: at most RAYCAST_FILTERED_MAX_REGISTERS registers a thread.
+RAYCAST_FILTERED_MAX_REGISTERS = 64
+_FILTERED_OPTIONS = {"module": RAYCAST_MODULE, "cuda_max_registers": RAYCAST_FILTERED_MAX_REGISTERS}
+RAYCAST_FILTERED = {
+    "stage": _make_raycast_filtered(ray_from_stage, RayStage, **_FILTERED_OPTIONS),
+    "projective_at_infinity": _make_raycast_filtered(ray_at_infinity, InfRays, **_FILTERED_OPTIONS),
 }
 
 

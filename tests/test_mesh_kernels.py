@@ -18,6 +18,18 @@ from _strategies import MODELS, cameras, rotations, scale_for
 
 pytestmark = pytest.mark.skipif(not DEVICES, reason="no Warp device can compile kernels here")
 
+#: The devices, and the CPU once more with the float32-filtered ray caster forced on (it is the
+#: CUDA default, ``camkernels.mesh.RAY_FILTER``), for the tests that ray cast.
+RAY_DEVICES = [*DEVICES, *([pytest.param("cpu", id="cpu-filtered")] if "cpu" in DEVICES else [])]
+
+
+@pytest.fixture(autouse=True)
+def _ray_filter(request, monkeypatch):
+    """Force the filtered ray caster on the CPU for the ``cpu-filtered`` parameter."""
+    callspec = getattr(request.node, "callspec", None)
+    if callspec is not None and "cpu-filtered" in callspec.id:
+        monkeypatch.setitem(ck.mesh.RAY_FILTER, "cpu", True)
+
 
 def methods_for(cam):
     return ["raster", "raycast"] if cam.kind in RASTER_KINDS else ["raycast"]
@@ -55,7 +67,7 @@ def random_mesh(rng, n, dim, scale):
     return np.vstack([V1, P]), np.vstack([F1, F2]).astype(np.int64)
 
 
-@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("device", RAY_DEVICES)
 @pytest.mark.parametrize("model", MODELS)
 @given(data=st.data())
 def test_matches_reference_random_meshes(model, device, data):
@@ -84,7 +96,7 @@ PRIMITIVES = {
 }
 
 
-@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("device", RAY_DEVICES)
 @pytest.mark.parametrize("prim", list(PRIMITIVES))
 @pytest.mark.parametrize("model", [m for m in MODELS if m != "LineCamera"])
 def test_primitives_every_model(model, prim, device):
@@ -99,7 +111,7 @@ def test_primitives_every_model(model, prim, device):
             assert amb.mean() < 0.05
 
 
-@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("device", RAY_DEVICES)
 def test_closed_mesh_seen_from_inside(device):
     sphere = trimesh.creation.icosphere(subdivisions=3, radius=3.0)
     R, t = ck.geometry.look_at([0.2, -0.1, 0.3], [1.0, 0.5, 2.0])
@@ -182,7 +194,7 @@ def test_big_triangles_crossing_the_principal_plane(device):
         got, want, amb = assert_mesh_matches(V, F, cam, 40, 30, device, method, near=2.0, far=50.0)
 
 
-@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("device", RAY_DEVICES)
 @pytest.mark.parametrize("model", ["Pinhole", "AffineCamera", "LinearPushbroom", "ParaPerspective",
                                    "ProjectiveCamera(at infinity)"])
 def test_batches_and_device_mesh_reuse(model, device):
@@ -211,7 +223,7 @@ def test_line_camera_segments(device):
         ck.render_mesh(V, F, cam, 64, None, device=device, method="raster")
 
 
-@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("device", RAY_DEVICES)
 def test_repeated_runs_and_devices_agree(device):
     V, F = ck.scenes.default_mesh()
     V = np.vstack([V, V])            # every face duplicated: exact depth ties everywhere
@@ -283,7 +295,7 @@ def test_device_mesh_rules():
     assert (got >= 0).any() and got.tobytes() == ck.render_mesh(V2, F2, line, 16, None).face.tobytes()
 
 
-@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("device", RAY_DEVICES)
 @given(R=rotations(), seed=st.integers(0, 2**31 - 1))
 def test_raster_and_raycast_agree_on_dense_meshes(device, R, seed):
     """The two paths against each other on a dense random height field (many shared edges)."""
@@ -322,7 +334,7 @@ def test_paraperspective_faces_near_the_fold(device):
     assert (want.face == 0).sum() > 1000
 
 
-@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("device", RAY_DEVICES)
 @pytest.mark.parametrize("seed", range(3))
 def test_ray_caster_far_from_a_small_mesh(seed, device):
     """A camera ~1400 units from a 0.03-unit grid, and a tiny face near the camera widening the
@@ -363,7 +375,7 @@ def test_batch_size_guards():
         ck.render_mesh(np.eye(3), np.array([[0, 1, 2]]), [cam] * 300, 4096, 2048)
 
 
-@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("device", RAY_DEVICES)
 @pytest.mark.parametrize("tile", [(8, 4), (5, 3), (64, 2)])
 def test_ray_caster_thread_tiles_give_the_same_buffers(device, tile, monkeypatch):
     """Threads walking the image in tiles (partial tiles at the borders, batches, the line
@@ -444,7 +456,7 @@ def test_paraperspective_frame_bvh_follows_the_camera(device):
     np.testing.assert_array_equal(got.face[ok], reference.render_mesh(V, F, c3, 32, 24).face[ok])
 
 
-@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("device", RAY_DEVICES)
 def test_axis_parallel_rays_on_box_faces(device):
     """An orthographic camera looking along +z through a grid whose face boxes start and end
     exactly on the rays' x and y (direction components exactly 0)."""
@@ -460,7 +472,7 @@ def test_axis_parallel_rays_on_box_faces(device):
     assert (got.face >= 0).all()
 
 
-@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("device", RAY_DEVICES)
 def test_ray_caster_faces_beyond_float32_and_huge_ray_directions(device):
     """A ground plane with vertices at +-1e39 (finite float64, infinite float32 box bounds), and
     a pinhole with f = 1e-160 (ray directions of length ~1e160)."""
@@ -491,7 +503,7 @@ def shifted_cameras(W, H, o):
     return [pin, ortho, push, ck.ParaPerspective.from_pinhole(pin, 3.6)]
 
 
-@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("device", RAY_DEVICES)
 def test_ray_caster_far_from_the_world_origin(device):
     """A mesh at UTM-like coordinates (4e6 from the origin): the float32 BVH boxes are relative to
     the mesh's centre, so they stay as tight as at the origin (a pad relative to the world
@@ -511,3 +523,59 @@ def test_ray_caster_far_from_the_world_origin(device):
         for method in methods_for(cam):
             _, want, amb = assert_mesh_matches(V, F, cam, 32, 24, device, method)
             assert (want.face[~amb] >= 0).sum() > 100
+
+
+def _filtered_only(dm, cam, W, H, device):
+    """The filtered caster's own output (no redo launch): face REDO where it left the pixel."""
+    args = ck._render_args.render_args(cam, W, H)
+    which, params = ck.mesh._ray_params([cam], device)
+    bvh, items = dm.bvh()
+    box = ck.mesh._ray_box(dm)
+    span = ck.mesh._ray_spans(dm, [cam], args, False)
+    tiles, total = ck.mesh._ray_tiles(1, W, H)
+    lo, hi = cam.depth_domain
+    out = (wp.zeros(W * H, dtype=wp.float32, device=device), wp.zeros(W * H, dtype=wp.int64, device=device),
+           wp.zeros((W * H, 3), dtype=wp.float32, device=device))
+    wp.launch(km.RAYCAST_FILTERED[which], dim=total, device=device,
+              inputs=[dm.rows(), items, wp.uint64(bvh.id), dm.rows32(), params, span, box[0], box[1], box[2],
+                      W, H, args.near, args.far, lo, hi, 0, tiles, 0, *out])
+    return out[1].numpy().reshape(H, W)
+
+
+@pytest.mark.parametrize("device", RAY_DEVICES)
+def test_filtered_ray_caster_leaves_crowded_pixels_to_the_exact_one(device):
+    """Five coincident copies of a grid (exact depth ties: every copy a possible hit, more than the
+    filter's two slots) and a soup of overlapping triangles: the filtered caster marks those pixels
+    REDO, the exact caster resolves them, and the buffers equal the reference's (ties to the
+    lowest face)."""
+    V0, F0 = ck.scenes.default_mesh()
+    V = np.concatenate([V0] * 5)
+    F = np.concatenate([F0 + k * len(V0) for k in range(5)])
+    cam = ck.scenes.default_cameras(32, 24)["Pinhole"]
+    dm = ck.prepare_mesh(V, F, device=device)
+    left = _filtered_only(dm, cam, 32, 24, device)
+    assert (left == -2).sum() > 100  # REDO
+    got, want, amb = assert_mesh_matches(V, F, cam, 32, 24, device, "raycast")
+    assert (got.face[~amb & (want.face >= 0)] < len(F0)).all()  # the first copy wins every tie
+    rng = np.random.default_rng(5)
+    Vs, Fs = rng.uniform(-1, 1, (300, 3)), rng.integers(0, 300, (400, 3))
+    assert_mesh_matches(Vs, Fs, cam, 32, 24, device, "raycast")
+
+
+@pytest.mark.parametrize("device", RAY_DEVICES)
+@given(data=st.data())
+def test_filtered_ray_caster_on_pixel_edges_and_vertices(device, data):
+    """A fronto-parallel grid whose vertices and edges lie exactly on pixel centres, at random
+    depth, scale and offset (every ray on an edge or a vertex: the float32 test is unsure there
+    and the float64 test decides, as in the reference)."""
+    n = data.draw(st.integers(2, 9))
+    f = data.draw(st.sampled_from([1.0, 7.0, 1e3]))
+    z = data.draw(st.floats(0.5, 1e4))
+    o = data.draw(st.sampled_from([0.0, 1e3, 4e6]))
+    cam = ck.Pinhole.from_intrinsics(f=f, cx=n / 2, cy=n / 2, R=np.eye(3), t=[-o, -o, 0.0])
+    xs = (np.arange(n + 1) - n / 2 + 0.5) / f * z + o  # the pixel centres' rays at depth z
+    X, Y = np.meshgrid(xs, xs)
+    V = np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, z)])
+    a = (np.arange(n)[:, None] * (n + 1) + np.arange(n)).ravel()
+    F = np.concatenate([np.column_stack([a, a + 1, a + n + 2]), np.column_stack([a, a + n + 2, a + n + 1])])
+    assert_mesh_matches(V, F, cam, n + 1, n + 1, device, "raycast")
