@@ -32,9 +32,9 @@ BVH_LEAF_SIZE = 1
 #: (``kernels/mesh.py`` ``_FILTER_TRAVERSE``: a float32 traversal whose triangle test has rigorous
 #: error bounds, float64 tests of its possible hits only; the exact caster redoes the pixels it
 #: leaves) or by the exact caster alone (every candidate tested in float64). Both give the same
-#: buffers bit for bit; the filter is faster on CUDA (an H100, 10^6 faces at 1920 x 1080: see
-#: bench/RESULTS.md) and slower on the CPU, where float64 costs no more than float32.
-RAY_FILTER = {"cpu": False, "cuda": True}
+#: buffers bit for bit (tests run both); the filter is the faster on an H100 and no slower on
+#: the CPU (bench/RESULTS.md).
+RAY_FILTER = {"cpu": True, "cuda": True}
 
 
 def _kernels():
@@ -447,13 +447,13 @@ def _raycast(mesh: DeviceMesh, cams, args, cull, empty_mesh, depth, face, bary) 
     filtered = km.RAYCAST_FILTERED[which]
     rows32 = mesh.rows32()
 
-    def cast(a: int, b: int) -> None:  # the filtered caster, then the exact one on what it left
+    def raycast(a: int, b: int) -> None:  # the filtered caster, then the exact one on what it left
         wp.launch(filtered, dim=b - a, inputs=[rows, items, wp.uint64(bvh_id), rows32, *common, a, depth,
                                                face, bary], device=dev, **block)
         wp.launch(exact, dim=b - a, inputs=[rows, items, wp.uint64(bvh_id), *common, a, 1, depth, face,
                                             bary], device=dev, **block)
 
-    _cpu.run([partial(cast, a, b) for a, b in _cpu.ranges(total, dev, min_work=_cpu.MIN_WORK // 8)],
+    _cpu.run([partial(raycast, a, b) for a, b in _cpu.ranges(total, dev, min_work=_cpu.MIN_WORK // 8)],
              [exact.module], dev)
 
 

@@ -18,17 +18,17 @@ from _strategies import MODELS, cameras, rotations, scale_for
 
 pytestmark = pytest.mark.skipif(not DEVICES, reason="no Warp device can compile kernels here")
 
-#: The devices, and the CPU once more with the float32-filtered ray caster forced on (it is the
-#: CUDA default, ``camkernels.mesh.RAY_FILTER``), for the tests that ray cast.
-RAY_DEVICES = [*DEVICES, *([pytest.param("cpu", id="cpu-filtered")] if "cpu" in DEVICES else [])]
+#: The devices, and the CPU once more with the exact ray caster alone (the float32-filtered one
+#: off, ``camkernels.mesh.RAY_FILTER``), for the tests that ray cast.
+RAY_DEVICES = [*DEVICES, *([pytest.param("cpu", id="cpu-exact")] if "cpu" in DEVICES else [])]
 
 
 @pytest.fixture(autouse=True)
 def _ray_filter(request, monkeypatch):
-    """Force the filtered ray caster on the CPU for the ``cpu-filtered`` parameter."""
+    """Turn the filtered ray caster off on the CPU for the ``cpu-exact`` parameter."""
     callspec = getattr(request.node, "callspec", None)
-    if callspec is not None and "cpu-filtered" in callspec.id:
-        monkeypatch.setitem(ck.mesh.RAY_FILTER, "cpu", True)
+    if callspec is not None and "cpu-exact" in callspec.id:
+        monkeypatch.setitem(ck.mesh.RAY_FILTER, "cpu", False)
 
 
 def methods_for(cam):
