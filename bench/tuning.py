@@ -1,5 +1,7 @@
-"""Tuning run on the GPU for the choices the ray caster makes by measurement: its register cap
-and thread tile (``kernels/mesh.py`` ``RAYCAST_MAX_REGISTERS``, ``RAYCAST_TILE``), beside two
+"""Tuning run on the GPU for the choices the ray caster makes by measurement: its register caps
+and thread tile (``kernels/mesh.py`` ``RAYCAST_MAX_REGISTERS``, ``RAYCAST_FILTERED_MAX_REGISTERS``,
+``RAYCAST_TILE``; the library as called, the exact caster alone with ``RAY_FILTER`` off, the
+filtered caster at other caps with its redo launch), beside two
 yardsticks: the caster on camkernels' own tree (bench/own_bvh.py: nearest-child-first traversal,
 exact, bit-identical; several builder settings; nodes in scalar or 16-byte loads) and Warp's own float32 ``mesh_query_ray`` on a
 ``wp.Mesh`` (not exact: it differs near edges), in the same tiles.
@@ -184,11 +186,12 @@ def tune_raycast(a, dev, sync, rows) -> None:
     out = (wp.empty(n, dtype=wp.float32, device=dev), wp.empty(n, dtype=wp.int64, device=dev),
            wp.empty((n, 3), dtype=wp.float32, device=dev))
     common = [params, span, box[0], box[1], box[2], a.width, a.height, args.near, args.far, lo, hi, 0, tiles, 0, *out]
-    common_exact = [*common[:-3], 0, *common[-3:]]  # the exact caster's redo argument
+    none = wp.zeros(1, dtype=wp.int32, device=dev)
+    common_exact = [*common[:-3], -1, none, none, *common[-3:]]  # the exact caster's redo arguments
     block = {"block_dim": km.RAYCAST_BLOCK_DIM} if dev.startswith("cuda") else {}
     lb, ub = dm.boxes()
     trees = []
-    for opts in TREES:
+    for opts in TREES if re.search(a.only, "('own_tree") else []:
         t = time.perf_counter()
         tree = own_bvh.build(lb, ub, **opts)
         print(f"own tree {opts}: build {1e3 * (time.perf_counter() - t):.0f} ms, {len(tree.boxes)} nodes, "
@@ -205,10 +208,14 @@ def tune_raycast(a, dev, sync, rows) -> None:
         record(("library", km.RAYCAST_MAX_REGISTERS, ctor, leaf), lambda: wp.launch(  # noqa: B023
             km.RAYCAST["stage"], dim=total, device=dev, inputs=inputs, **block), out)  # noqa: B023
     for regs, kern in zip(FILTERED_CAPS, filtered_variants()):  # with the exact caster's redo launch
-        finputs = [dm.rows(), items, wp.uint64(bvh.id), dm.rows32(), *common]
-        einputs = [dm.rows(), items, wp.uint64(bvh.id), *common[:-3], 1, *common[-3:]]
+        redo_list = wp.empty(total, dtype=wp.int32, device=dev)
+        redo_count = wp.zeros(1, dtype=wp.int32, device=dev)
+        finputs = [dm.rows(), items, wp.uint64(bvh.id), dm.rows32(), *common[:-3], 0, redo_list, redo_count,
+                   *common[-3:]]
+        einputs = [dm.rows(), items, wp.uint64(bvh.id), *common[:-3], 0, redo_list, redo_count, *common[-3:]]
 
-        def both(kern=kern, finputs=finputs, einputs=einputs):
+        def both(kern=kern, finputs=finputs, einputs=einputs, redo_count=redo_count):
+            redo_count.zero_()
             wp.launch(kern, dim=total, device=dev, inputs=finputs, **block)
             wp.launch(km.RAYCAST["stage"], dim=total, device=dev, inputs=einputs, **block)
 

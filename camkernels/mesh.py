@@ -438,23 +438,25 @@ def _raycast(mesh: DeviceMesh, cams, args, cull, empty_mesh, depth, face, bary) 
     block = {"block_dim": km.RAYCAST_BLOCK_DIM} if dev.startswith("cuda") else {}
     common = [params, span_arr, box[0], box[1], box[2], W, H, args.near, args.far, lo, hi, int(cull), tiles]
     exact = km.RAYCAST[which]
+    ranges = _cpu.ranges(total, dev, min_work=_cpu.MIN_WORK // 8)
     if empty_mesh or mesh.world_dim != 3 or not RAY_FILTER["cuda" if dev.startswith("cuda") else "cpu"]:
-        tasks = [partial(wp.launch, exact, dim=b - a, inputs=[rows, items, wp.uint64(bvh_id), *common, a, 0,
-                                                             depth, face, bary], device=dev, **block)
-                 for a, b in _cpu.ranges(total, dev, min_work=_cpu.MIN_WORK // 8)]
-        _cpu.run(tasks, [exact.module], dev)
+        none = wp.zeros(1, dtype=wp.int32, device=dev)
+        _cpu.run([partial(wp.launch, exact, dim=b - a, inputs=[rows, items, wp.uint64(bvh_id), *common, a, -1,
+                                                                 none, none, depth, face, bary],
+                          device=dev, **block) for a, b in ranges], [exact.module], dev)
         return
     filtered = km.RAYCAST_FILTERED[which]
     rows32 = mesh.rows32()
-
-    def raycast(a: int, b: int) -> None:  # the filtered caster, then the exact one on what it left
-        wp.launch(filtered, dim=b - a, inputs=[rows, items, wp.uint64(bvh_id), rows32, *common, a, depth,
-                                               face, bary], device=dev, **block)
-        wp.launch(exact, dim=b - a, inputs=[rows, items, wp.uint64(bvh_id), *common, a, 1, depth, face,
-                                            bary], device=dev, **block)
-
-    _cpu.run([partial(raycast, a, b) for a, b in _cpu.ranges(total, dev, min_work=_cpu.MIN_WORK // 8)],
-             [exact.module], dev)
+    # the pixels each launch (task) of the filtered caster leaves to the exact one: listed from
+    # redo_list[a], counted in redo_count[task]
+    redo_list = wp.empty(total, dtype=wp.int32, device=dev)
+    redo_count = wp.zeros(len(ranges), dtype=wp.int32, device=dev)
+    _cpu.run([partial(wp.launch, filtered, dim=b - a, inputs=[rows, items, wp.uint64(bvh_id), rows32, *common,
+                                                               a, k, redo_list, redo_count, depth, face, bary],
+                      device=dev, **block) for k, (a, b) in enumerate(ranges)], [exact.module], dev)
+    _cpu.run([partial(wp.launch, exact, dim=b - a, inputs=[rows, items, wp.uint64(bvh_id), *common, a, k,
+                                                            redo_list, redo_count, depth, face, bary],
+                      device=dev, **block) for k, (a, b) in enumerate(ranges)], [exact.module], dev)
 
 
 def _ray_spans(mesh: DeviceMesh, cams, args, empty_mesh: bool):

@@ -504,17 +504,27 @@ def _make_raycast(ray, Params, **options):
                 cams: wp.array(dtype=Params), span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d,
                 box_hi: wp.vec3d, centre: wp.vec3d, width: int, height: int, near: wp.float64,
                 far: wp.float64, lo: wp.float64, hi: wp.float64, cull: int, tiles: wp.vec4i,
-                t0: int, redo: int, depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
+                t0: int, task: int, redo_list: wp.array(dtype=wp.int32), redo_count: wp.array(dtype=wp.int32),
+                depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
                 bary: wp.array2d(dtype=wp.float32)):
         """One ray per pixel centre (thread t0 + tid: ``tile_pixel``); the nearest exact float64 hit.
-        redo != 0: only the pixels the filtered caster left (face REDO), within its limit."""
-        p = tile_pixel(wp.tid() + t0, tiles, width, height)
+        task >= 0: the pixels the filtered caster's launch ``task`` left, redo_list[t0 + tid] for
+        tid < redo_count[task], within the limit it reached (in ``depth``)."""
+        redo = int(0)
+        p = wp.vec3i(-1, -1, -1)
+        if task < 0:
+            p = tile_pixel(wp.tid() + t0, tiles, width, height)
+        elif wp.tid() < redo_count[task]:
+            redo = 1
+            k = redo_list[t0 + wp.tid()]
+            wh = width * height
+            cam = k / wh
+            row = (k - cam * wh) / width
+            p = wp.vec3i(cam, row, (k - cam * wh) - row * width)
         if p[1] < 0:
             return
         ci = p[0]
         i = (ci * height + p[1]) * width + p[2]
-        if redo != 0 and face[i] != REDO:
-            return
         rd = ray(cams[ci], wp.float64(p[2]) + wp.float64(0.5), wp.float64(p[1]) + wp.float64(0.5))
         O = wp.vec3d(rd[0, 0], rd[0, 1], rd[0, 2])
         D = wp.vec3d(rd[1, 0], rd[1, 1], rd[1, 2])
@@ -556,7 +566,7 @@ FILTER_KAPPA = 64.0
 _U32 = 2.0 ** -24
 _U64 = 2.0 ** -53
 #: Marks, in ``face``, a pixel the filtered caster leaves to the exact one (more possible hits than
-#: its two slots; ``depth`` then holds its limit).
+#: FILTER_SLOTS; ``depth`` then holds its limit along the unit direction).
 REDO = wp.constant(wp.int64(-2))
 
 # The filtered traversal, in C++ over Warp's own BVH (``wp.Bvh``: nodes as two packed halves,
@@ -570,9 +580,9 @@ REDO = wp.constant(wp.int64(-2))
 # its bound (signs taken from det) is a miss for the float64 test too; with |det| above its bound,
 # t = S / det lies in [t - et, t + et]. A possible hit within the limit takes a slot (or a slot
 # whose hit starts beyond the limit); a certain one (inside by more than the bounds, strictly
-# inside the clipped span by the margin m32) lowers the limit to its t + et + m32. Returns
-# (slot 0, slot 1, overflow, limit bits); overflow: more possible hits than slots, or a stack
-# deeper than 32.
+# inside the clipped span by the margin m32) lowers the limit to its t + et + m32. Returns the
+# slots (two: ``filter_traverse``; FILTER_SLOTS: ``filter_traverse_n``), overflow (more possible
+# hits than slots, or a stack deeper than 32) and the limit's bits.
 _FILTER_TRAVERSE = r"""
     const wp::BVH b = wp::bvh_get(bvh);
     const float inf = INFINITY;
@@ -581,8 +591,8 @@ _FILTER_TRAVERSE = r"""
     const float tiny = 1.0e-37f;
     uint64_t stack[32];
     int sp = 0;
-    int c0 = -1, c1 = -1, over = 0;
-    float l0 = 0.0f, l1 = 0.0f;
+    int over = 0;
+%(decl)s
     const float* rw = reinterpret_cast<const float*>(rows32.data);
     auto half = [&](const wp::BVHPackedNodeHalf* nodes, int k, float& x, float& y, float& z, unsigned int& w) {
 #if defined(__CUDA_ARCH__)
@@ -655,13 +665,7 @@ _FILTER_TRAVERSE = r"""
                     continue;
                 if (sure && lo > m32 && hi < lim)
                     maxd = wp::min(maxd, hi + m32);
-                if (c0 < 0 || l0 > maxd) {
-                    c0 = prim; l0 = lo;
-                } else if (c1 < 0 || l1 > maxd) {
-                    c1 = prim; l1 = lo;
-                } else {
-                    over = 1;
-                }
+%(insert)s
             }
             if (sp == 0)
                 break;
@@ -695,21 +699,69 @@ _FILTER_TRAVERSE = r"""
             node = stack[--sp];
         }
     }
+    union { float f; int i; } m;
+    m.f = maxd;
+%(finish)s
+"""
+_KA = repr(float(wp.float32(FILTER_KAPPA * (_U32 + _U64)))) + "f"
+#: Slots of the second pass, for the pixels the first one's two overflow.
+FILTER_SLOTS = 8
+#: The first pass: two slots in registers; returns (slot 0, slot 1, overflow, limit bits).
+_TRAVERSE2 = _FILTER_TRAVERSE % {"ka": _KA, "decl": """\
+    int c0 = -1, c1 = -1;
+    float l0 = 0.0f, l1 = 0.0f;""", "insert": """\
+                if (c0 < 0 || l0 > maxd) {
+                    c0 = prim; l0 = lo;
+                } else if (c1 < 0 || l1 > maxd) {
+                    c1 = prim; l1 = lo;
+                } else {
+                    over = 1;
+                }""", "finish": """\
     if (c0 >= 0 && l0 > maxd)
         c0 = -1;
     if (c1 >= 0 && l1 > maxd)
         c1 = -1;
-    union { float f; int i; } m;
-    m.f = maxd;
-    return wp::vec4i(c0, c1, over, m.i);
-""" % {"ka": repr(float(wp.float32(FILTER_KAPPA * (_U32 + _U64)))) + "f"}
+    return wp::vec4i(c0, c1, over, m.i);"""}
+#: The second pass: FILTER_SLOTS slots; returns (slots..., overflow, limit bits).
+_TRAVERSE_N = _FILTER_TRAVERSE % {"ka": _KA, "decl": """\
+    int cs[%(n)d];
+    float ls[%(n)d];
+    for (int k = 0; k < %(n)d; ++k) {
+        cs[k] = -1;
+        ls[k] = 0.0f;
+    }""" % {"n": FILTER_SLOTS}, "insert": """\
+                {
+                    int k = 0;
+                    while (k < %(n)d && !(cs[k] < 0 || ls[k] > maxd))
+                        ++k;
+                    if (k < %(n)d) {
+                        cs[k] = prim; ls[k] = lo;
+                    } else {
+                        over = 1;
+                    }
+                }""" % {"n": FILTER_SLOTS}, "finish": """\
+    wp::vec_t<%(m)d, int> r;
+    for (int k = 0; k < %(n)d; ++k)
+        r[k] = (cs[k] >= 0 && ls[k] > maxd) ? -1 : cs[k];
+    r[%(n)d] = over;
+    r[%(n)d + 1] = m.i;
+    return r;""" % {"n": FILTER_SLOTS, "m": FILTER_SLOTS + 2}}
+SlotsN = wp.types.vector(length=FILTER_SLOTS + 2, dtype=wp.int32)
 
 
-@wp.func_native(_FILTER_TRAVERSE)
+@wp.func_native(_TRAVERSE2)
 def filter_traverse(bvh: wp.uint64, rows32: wp.array(dtype=wp.vec4f), org: wp.vec3f, e: wp.vec3f,
                     rcp: wp.vec3f, kb: wp.float32, cull: int, maxd: wp.float32, m32: wp.float32,
                     lim: wp.float32) -> wp.vec4i:
     """(slot 0, slot 1, overflow, limit bits) of the float32-filtered traversal (``_FILTER_TRAVERSE``)."""
+    ...
+
+
+@wp.func_native(_TRAVERSE_N)
+def filter_traverse_n(bvh: wp.uint64, rows32: wp.array(dtype=wp.vec4f), org: wp.vec3f, e: wp.vec3f,
+                      rcp: wp.vec3f, kb: wp.float32, cull: int, maxd: wp.float32, m32: wp.float32,
+                      lim: wp.float32) -> SlotsN:
+    """(FILTER_SLOTS slots, overflow, limit bits): ``filter_traverse`` with more slots."""
     ...
 
 
@@ -742,20 +794,40 @@ def ray_length(D: wp.vec3d) -> wp.float64:
     return m * wp.length(D / m)
 
 
+@wp.func
+def resolve(O: wp.vec3d, D: wp.vec3d, rows: wp.array2d(dtype=wp.float64), items: wp.array(dtype=wp.int32),
+            r: int, cull: int, lo: wp.float64, hi: wp.float64, near: wp.float64, far: wp.float64,
+            best: wp.int64, hb: wp.vec4d):
+    """(key, hit) of the better of (best, hb) and item r's float64 hit (r < 0: none)."""
+    if r < 0:
+        return best, hb
+    h = hit_triangle(O, D, wp.vec3d(rows[r, 0], rows[r, 1], rows[r, 2]), wp.vec3d(rows[r, 3], rows[r, 4], rows[r, 5]),
+                     wp.vec3d(rows[r, 6], rows[r, 7], rows[r, 8]), cull)
+    if accept(h[0], lo, hi, near, far):
+        key = hit_key(h[0], items[r])
+        if key < best:
+            return key, h
+    return best, hb
+
+
 def _make_raycast_filtered(ray, Params, **options):
     # The float32 traversal (filter_traverse) keeps no float64 state: the ray is computed again
     # after it (from opaque inputs), for the float64 tests of its at most two possible hits; the
-    # winner's test gives the barycentrics. A pixel with more possible hits is left to the exact
-    # caster's redo launch (face REDO, depth its limit).
+    # winner's test gives the barycentrics. A pixel with more possible hits is traversed again with
+    # FILTER_SLOTS slots within the limit reached; beyond that it is listed for the exact caster's
+    # redo launch (face REDO, depth its limit).
     @wp.kernel(enable_backward=False, **options)
     def raycast_filtered(rows: wp.array2d(dtype=wp.float64), items: wp.array(dtype=wp.int32), bvh: wp.uint64,
                          rows32: wp.array(dtype=wp.vec4f), cams: wp.array(dtype=Params),
                          span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d, box_hi: wp.vec3d,
                          centre: wp.vec3d, width: int, height: int, near: wp.float64, far: wp.float64,
-                         lo: wp.float64, hi: wp.float64, cull: int, tiles: wp.vec4i, t0: int,
+                         lo: wp.float64, hi: wp.float64, cull: int, tiles: wp.vec4i, t0: int, task: int,
+                         redo_list: wp.array(dtype=wp.int32), redo_count: wp.array(dtype=wp.int32),
                          depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
                          bary: wp.array2d(dtype=wp.float32)):
-        """One ray per pixel centre: the float32-filtered traversal, then float64 tests of its hits."""
+        """One ray per pixel centre: the float32-filtered traversal, then float64 tests of its hits;
+        the pixels it cannot settle go to redo_list[t0 + k], k counted in redo_count[task] (one
+        counter a CPU thread's launch: CPU atomics are not atomic across threads)."""
         p = tile_pixel(wp.tid() + t0, tiles, width, height)
         if p[1] < 0:
             return
@@ -788,25 +860,28 @@ def _make_raycast_filtered(ray, Params, **options):
             no = (wp.abs(org[0]) + wp.abs(org[1])) + wp.abs(org[2])
             kb = wp.float32(FILTER_KAPPA) * (wp.float32(_U32) * no + wp.float32(wp.float64(4.0 * _U64) * world))
             c = filter_traverse(bvh, rows32, org, e, rcp, kb, cull, maxd, m32, lim)
-            if c[2] != 0:
-                depth[i] = float_bits(c[3])
-                face[i] = REDO
-                return
+            cn = SlotsN()
+            n = int(0)
+            if c[2] != 0:  # more possible hits than two: again with FILTER_SLOTS, within the limit
+                cn = filter_traverse_n(bvh, rows32, org, e, rcp, kb, cull, float_bits(c[3]), m32, lim)
+                if cn[FILTER_SLOTS] != 0:  # still more: the exact caster's redo launch
+                    depth[i] = float_bits(cn[FILTER_SLOTS + 1])
+                    face[i] = REDO
+                    redo_list[t0 + wp.atomic_add(redo_count, task, 1)] = i
+                    return
+                n = FILTER_SLOTS
             cj = opaque(ci)
             rd = ray(cams[cj], wp.float64(opaque(p[2])) + wp.float64(0.5), wp.float64(opaque(p[1])) + wp.float64(0.5))
             O = wp.vec3d(rd[0, 0], rd[0, 1], rd[0, 2])
             D = wp.vec3d(rd[1, 0], rd[1, 1], rd[1, 2])
-            for k in range(2):
-                r = c[k]
-                if r >= 0:
-                    h = hit_triangle(O, D, wp.vec3d(rows[r, 0], rows[r, 1], rows[r, 2]),
-                                     wp.vec3d(rows[r, 3], rows[r, 4], rows[r, 5]),
-                                     wp.vec3d(rows[r, 6], rows[r, 7], rows[r, 8]), cull)
-                    if accept(h[0], lo, hi, near, far):
-                        key = hit_key(h[0], items[r])
-                        if key < best:
-                            best = key
-                            hb = h
+            if n == 0:
+                for k in range(2):
+                    best, hb = resolve(O, D, rows, items, c[k], cull, lo, hi, near, far, best, hb)
+            else:
+                j = int(0)
+                while j < n:
+                    best, hb = resolve(O, D, rows, items, cn[j], cull, lo, hi, near, far, best, hb)
+                    j += 1
         write_hit(i, best, wp.vec3d(hb[1], hb[2], hb[3]), depth, face, bary)
 
     return raycast_filtered

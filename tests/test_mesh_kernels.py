@@ -536,26 +536,32 @@ def _filtered_only(dm, cam, W, H, device):
     lo, hi = cam.depth_domain
     out = (wp.zeros(W * H, dtype=wp.float32, device=device), wp.zeros(W * H, dtype=wp.int64, device=device),
            wp.zeros((W * H, 3), dtype=wp.float32, device=device))
+    redo_list, redo_count = wp.zeros(W * H, dtype=wp.int32, device=device), wp.zeros(1, dtype=wp.int32, device=device)
     wp.launch(km.RAYCAST_FILTERED[which], dim=total, device=device,
               inputs=[dm.rows(), items, wp.uint64(bvh.id), dm.rows32(), params, span, box[0], box[1], box[2],
-                      W, H, args.near, args.far, lo, hi, 0, tiles, 0, *out])
-    return out[1].numpy().reshape(H, W)
+                      W, H, args.near, args.far, lo, hi, 0, tiles, 0, 0, redo_list, redo_count, *out])
+    face = out[1].numpy().reshape(H, W)
+    n = int(redo_count.numpy()[0])
+    np.testing.assert_array_equal(np.sort(redo_list.numpy()[:n]), np.flatnonzero(face.ravel() == -2))
+    return face
 
 
 @pytest.mark.parametrize("device", RAY_DEVICES)
-def test_filtered_ray_caster_leaves_crowded_pixels_to_the_exact_one(device):
-    """Five coincident copies of a grid (exact depth ties: every copy a possible hit, more than the
-    filter's two slots) and a soup of overlapping triangles: the filtered caster marks those pixels
-    REDO, the exact caster resolves them, and the buffers equal the reference's (ties to the
-    lowest face)."""
+@pytest.mark.parametrize("copies", [3, km.FILTER_SLOTS + 2])
+def test_filtered_ray_caster_leaves_crowded_pixels_to_the_exact_one(device, copies):
+    """Coincident copies of a mesh (exact depth ties: every copy a possible hit): three overflow
+    the first pass's two slots and fit the second pass's FILTER_SLOTS; more than FILTER_SLOTS are
+    left to the exact caster (REDO). Either way the buffers equal the reference's, ties to the
+    lowest face; and a soup of overlapping triangles."""
     V0, F0 = ck.scenes.default_mesh()
-    V = np.concatenate([V0] * 5)
-    F = np.concatenate([F0 + k * len(V0) for k in range(5)])
+    V = np.concatenate([V0] * copies)
+    F = np.concatenate([F0 + k * len(V0) for k in range(copies)])
     cam = ck.scenes.default_cameras(32, 24)["Pinhole"]
     dm = ck.prepare_mesh(V, F, device=device)
-    left = _filtered_only(dm, cam, 32, 24, device)
-    assert (left == -2).sum() > 100  # REDO
+    left = (_filtered_only(dm, cam, 32, 24, device) == -2).sum()  # REDO
+    assert left > 100 if copies > km.FILTER_SLOTS else left == 0
     got, want, amb = assert_mesh_matches(V, F, cam, 32, 24, device, "raycast")
+    assert (want.face >= 0).sum() > 100
     assert (got.face[~amb & (want.face >= 0)] < len(F0)).all()  # the first copy wins every tie
     rng = np.random.default_rng(5)
     Vs, Fs = rng.uniform(-1, 1, (300, 3)), rng.integers(0, 300, (400, 3))
