@@ -585,3 +585,39 @@ def test_filtered_ray_caster_on_pixel_edges_and_vertices(device, data):
     a = (np.arange(n)[:, None] * (n + 1) + np.arange(n)).ravel()
     F = np.concatenate([np.column_stack([a, a + 1, a + n + 2]), np.column_stack([a, a + n + 2, a + n + 1])])
     assert_mesh_matches(V, F, cam, n + 1, n + 1, device, "raycast")
+
+
+@pytest.mark.parametrize("device", RAY_DEVICES)
+@given(data=st.data())
+def test_ray_casters_equal_the_reference_on_every_pixel_near_edges(device, data):
+    """Triangles whose edges pass within 1e-12 .. 1e-2 pixels of pixel centres (a shared-edge fan
+    around a vertex placed on a pixel centre, then moved), at scales 1e-3 .. 1e3 and offsets up to
+    4e6 from the world origin, seen head-on or obliquely: the ray casters' float64 test is the
+    reference's, so their buffers equal it on every pixel, ambiguous ones included (the filter's
+    float32 test may only send the float64 test more candidates, never fewer)."""
+    scale = data.draw(st.sampled_from([1e-3, 1.0, 1e3]))
+    o = np.array(data.draw(st.sampled_from([(0.0, 0.0, 0.0), (3.2e5, 4.1e6, 150.0), (-7e3, 2e2, 5e3)])))
+    W = H = 9
+    f = 6.0
+    tilt = data.draw(st.floats(0.0, 1.2))
+    R, t = ck.geometry.look_at(o + scale * np.array([np.sin(tilt), 0.0, -np.cos(tilt)]) * 4.0, o)
+    cam = ck.Pinhole.from_intrinsics(f=f, cx=W / 2, cy=H / 2, R=R, t=t)
+    # a vertex on the ray of pixel centre (4.5, 4.5) at depth 4 scale, nudged by delta pixels
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**31 - 1)))
+    delta = data.draw(st.sampled_from([0.0, 1e-12, 1e-9, 1e-6, 1e-4, 1e-2])) * rng.choice([-1.0, 1.0], 2)
+    C = cam.center
+    d = cam.back_project(np.array([[4.5 + delta[0], 4.5 + delta[1]]]), np.array([1.0]))[0] - C
+    hub = C + d * (4.0 * scale / (R[2] @ d))
+    k = data.draw(st.integers(3, 9))
+    ang = (np.arange(k) + rng.uniform(-0.3, 0.3, k)) * (2 * np.pi / k)  # around the hub
+    rim = hub + scale * 3.0 * (np.outer(np.cos(ang), R[0]) + np.outer(np.sin(ang), R[1])
+                               + np.outer(rng.uniform(-0.3, 0.3, k), R[2]))
+    V = np.vstack([hub, rim])
+    F = np.array([[0, 1 + j, 1 + (j + 1) % k] for j in range(k)])
+    cull = data.draw(st.booleans())
+    got = ck.render_mesh(V, F, cam, W, H, device=device, method="raycast", cull_backfaces=cull)
+    want = reference.render_mesh(V, F, cam, W, H, cull_backfaces=cull)
+    assert cull or (want.face >= 0).sum() >= 9  # the fan covers the centre pixel and its neighbours
+    np.testing.assert_array_equal(got.face, want.face)
+    np.testing.assert_array_equal(got.depth, want.depth)
+    np.testing.assert_array_equal(got.bary, want.bary)
