@@ -534,14 +534,18 @@ def _make_raycast(ray, Params, **options):
         seg = clip_to_box(O, D, span[ci, 0], span[ci, 1], box_lo, box_hi)
         s0 = seg[0]
         s1 = seg[1]
-        if finite(O[0] + O[1] + O[2] + D[0] + D[1] + D[2]) and s0 <= s1:
-            start = (O + s0 * D) - centre  # the BVH's boxes are relative to the centre
+        m = wp.max(wp.max(wp.abs(D[0]), wp.abs(D[1])), wp.abs(D[2]))
+        if finite(O[0] + O[1] + O[2] + m) and m > ZERO and s0 <= s1:
+            # float32 traversal along the unit direction from the clipped start, relative to the
+            # centre (as the BVH's boxes), in distance (depth times nd = |D|)
+            start = (O + s0 * D) - centre
+            nd = ray_length(D)
             margin = wp.float64(1e-5) * (ONE + wp.abs(s0) + wp.abs(s1))
-            maxd = wp.float32((s1 - s0) + margin)
-            if redo != 0:  # the filter's limit (along the unit direction), in depth, rounded up
-                maxd = wp.min(maxd, wp.float32(wp.float64(depth[i]) / ray_length(D) * wp.float64(1.000001)))
+            maxd = wp.float32(((s1 - s0) + margin) * nd)
+            if redo != 0:  # the limit the filtered caster reached
+                maxd = wp.min(maxd, depth[i])
             query = wp.bvh_query_ray(bvh, wp.vec3f(wp.float32(start[0]), wp.float32(start[1]), wp.float32(start[2])),
-                                     wp.vec3f(wp.float32(D[0]), wp.float32(D[1]), wp.float32(D[2])))
+                                     wp.vec3f(wp.float32(D[0] / nd), wp.float32(D[1] / nd), wp.float32(D[2] / nd)))
             item = int(0)
             while wp.bvh_query_next(query, item, maxd):
                 h = row_hit(O, D, rows, item, cull)
@@ -550,7 +554,7 @@ def _make_raycast(ray, Params, **options):
                     if key < best:
                         best = key
                         won = item
-                        maxd = wp.float32((h[0] - s0) + margin)
+                        maxd = wp.float32(((h[0] - s0) + margin) * nd)
             if won >= 0:
                 h = row_hit(O, D, rows, won, cull)
                 bb = wp.vec3d(h[1], h[2], h[3])
@@ -646,11 +650,15 @@ _FILTER_TRAVERSE = r"""
                 const float eW = (ed + eU) + eV;
                 float lo = -inf, hi = inf;
                 bool sure = false;
-                if (wp::abs(det) > ed) {  // false for NaN: a possible hit, t unknown
+                // a term beyond float32's range (inf, or NaN from inf - inf) rejects nothing: the
+                // float64 test decides; so does a det within its bound (a grazing ray)
+                const float W = (det - U) - V;
+                const float z = (((U * 0.0f + V * 0.0f) + S * 0.0f) + det * 0.0f) + W * 0.0f;  // NaN unless all finite
+                if (z == 0.0f && wp::abs(det) > ed) {
                     if (cull != 0 && det < 0.0f)
                         continue;
                     const float sg = det > 0.0f ? 1.0f : -1.0f;
-                    const float sU = sg * U, sV = sg * V, sW = sg * ((det - U) - V);
+                    const float sU = sg * U, sV = sg * V, sW = sg * W;
                     if (sU < -eU || sV < -eV || sW < -eW)
                         continue;
                     const float t = S / det;

@@ -621,3 +621,26 @@ def test_ray_casters_equal_the_reference_on_every_pixel_near_edges(device, data)
     np.testing.assert_array_equal(got.face, want.face)
     np.testing.assert_array_equal(got.depth, want.depth)
     np.testing.assert_array_equal(got.bary, want.bary)
+
+
+@pytest.mark.parametrize("device", RAY_DEVICES)
+def test_ray_casters_where_float32_terms_overflow(device):
+    """The default mesh 1e20 times larger (coordinates within float32's range, but the filter's
+    float32 products beyond it: such a term rejects nothing, the float64 test decides), and a
+    pinhole with f ~ 2e-307 (ray directions of 1.1e308 whose sum overflows float64: cast all the
+    same). Found in review."""
+    W, H = 24, 18
+    V0, F0 = ck.scenes.default_mesh()
+    S = 1e20
+    R, t = ck.geometry.look_at(np.array([0.4, -1.6, -3.2]) * S, np.zeros(3), up=(0.0, -1.0, 0.0))
+    cam = ck.Pinhole.from_intrinsics(f=30.0, cx=W / 2, cy=H / 2, R=R, t=t)
+    for cull in (False, True):
+        _, want, amb = assert_mesh_matches(V0 * S, F0, cam, W, H, device, "raycast", cull_backfaces=cull)
+        assert (want.face[~amb] >= 0).sum() > 50
+    cam = ck.Pinhole.from_intrinsics(f=31.5 / 1.7e308, cx=0.0, cy=0.0, R=np.eye(3), C=[0.0, 0.0, 0.0])
+    O, D = cam.rays(np.array([[20.5, 20.5]]))
+    assert np.isfinite(D).all() and not np.isfinite(D.sum())
+    P = O[0] + 4e-309 * D[0]
+    V = P + np.array([[-0.05, -0.05, 0.0], [0.06, -0.04, 0.0], [0.0, 0.07, 0.0]])
+    got, want, _ = assert_mesh_matches(V, np.array([[0, 1, 2]]), cam, 32, 32, device, "raycast")
+    assert want.face[20, 20] == 0 and got.face[20, 20] == 0
