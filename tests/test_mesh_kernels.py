@@ -639,7 +639,8 @@ def test_ray_casters_where_float32_terms_overflow(device):
         assert (want.face[~amb] >= 0).sum() > 50
     cam = ck.Pinhole.from_intrinsics(f=31.5 / 1.7e308, cx=0.0, cy=0.0, R=np.eye(3), C=[0.0, 0.0, 0.0])
     O, D = cam.rays(np.array([[20.5, 20.5]]))
-    assert np.isfinite(D).all() and not np.isfinite(D.sum())
+    with np.errstate(over="ignore"):
+        assert np.isfinite(D).all() and not np.isfinite(D.sum())
     P = O[0] + 4e-309 * D[0]
     V = P + np.array([[-0.05, -0.05, 0.0], [0.06, -0.04, 0.0], [0.0, 0.07, 0.0]])
     got, want, _ = assert_mesh_matches(V, np.array([[0, 1, 2]]), cam, 32, 32, device, "raycast")
