@@ -5,8 +5,11 @@ holds both children's boxes; a child is a node or a run of leaf positions), and 
 ray caster with Warp's ``wp.Bvh`` query replaced by a traversal of that tree. Bit-identical to the
 library on the CPU and on an H100, as fast as Warp's traversal on the CPU, but slower on the H100
 (0.79-0.89 ms with scalar node loads, 0.69 ms at best with the 16-byte loads of ``vector=True``,
-against 0.65-0.66 ms for 10^6 faces at 1920x1080; RESULTS, 26th to 28th visits);
-``bench/tuning.py raycast`` times it beside the library. Not part of the package.
+against the exact library caster's 0.65-0.66 ms for 10^6 faces at 1920x1080; RESULTS, 26th to
+28th visits). A float32 filter on this tree, written in Warp Python, was slower still (0.88 ms;
+its float32 loop alone 0.55 ms, 29th visit): the library's filtered caster traverses Warp's BVH
+in C++ instead (0.54 ms). ``bench/tuning.py raycast`` times it beside the library. Not part of
+the package.
 
     tree = build(lo, hi)                 # lo, hi: (n, 3) float32 boxes (DeviceMesh.boxes())
     arrays = upload(dm, tree)            # rows, items, boxes, links on dm.device
