@@ -645,3 +645,34 @@ def test_ray_casters_where_float32_terms_overflow(device):
     V = P + np.array([[-0.05, -0.05, 0.0], [0.06, -0.04, 0.0], [0.0, 0.07, 0.0]])
     got, want, _ = assert_mesh_matches(V, np.array([[0, 1, 2]]), cam, 32, 32, device, "raycast")
     assert want.face[20, 20] == 0 and got.face[20, 20] == 0
+
+
+@pytest.mark.parametrize("device", RAY_DEVICES)
+@pytest.mark.parametrize("seed", range(4))
+def test_faces_seen_edge_on_are_ambiguous(device, seed):
+    """A floor whose plane contains the camera centre and the rays of pixel row 12 (seen exactly
+    edge-on: its float64 'hits' there are rounding noise, outside the faces' boxes, so which face
+    wins depends on the traversal) with a box on it: the reference marks those pixels ambiguous
+    and the casters equal it everywhere else. Found in review."""
+    W, H = 32, 24
+    rng = np.random.default_rng(seed)
+    eye = rng.uniform(-2, 2, 3) - [0.0, 0.0, 4.0]
+    R, t = ck.geometry.look_at(eye, rng.uniform(-0.5, 0.5, 3))
+    cam = ck.Pinhole.from_intrinsics(f=30.0, cx=16.0, cy=12.0, R=R, t=t)
+    O, D = cam.rays(np.array([[0.5, 12.5], [31.5, 12.5]]))
+    n = np.cross(D[0], D[1])
+    n /= np.linalg.norm(n)
+    a = D[0] + D[1]
+    a /= np.linalg.norm(a)
+    b = np.cross(n, a)
+    g = np.linspace(-6, 6, 3)
+    S, T = np.meshgrid(g, g)
+    P = O[0] + 7.0 * a + S.ravel()[:, None] * a + T.ravel()[:, None] * b
+    k = (np.arange(2)[:, None] * 3 + np.arange(2)).ravel()
+    Ff = np.concatenate([np.column_stack([k, k + 1, k + 4]), np.column_stack([k, k + 4, k + 3])])
+    box = trimesh.creation.box(extents=[1.0, 1.0, 1.0])
+    Vb = O[0] + 5.0 * a + rng.uniform(-1, 1) * b + np.asarray(box.vertices) @ np.array([a, b, n]) * 1.3
+    V = np.concatenate([P, Vb])
+    F = np.concatenate([Ff, np.asarray(box.faces) + len(P)])
+    _, want, amb = assert_mesh_matches(V, F, cam, W, H, device, "raycast")
+    assert amb[12].any() and not amb[:10].any()

@@ -28,6 +28,11 @@ from ..results import MeshBuffers
 MESH_EDGE_EPS = 1e-4
 #: Relative depth difference under which two surfaces at a pixel count as tied.
 MESH_DEPTH_RTOL = 1e-6
+#: Relative distance (of the hit point's magnitude plus the face's size) beyond which a float64
+#: hit point outside its face's bounding box counts as noise: the ray lies in the face's plane up
+#: to rounding, and the kernels' BVH boxes (padded by 1e-6 of the scene) need not contain such a
+#: point, so a face hit that way never decides a pixel beyond doubt.
+MESH_OFF_BOX = 1e-9
 _STEP = 1e-3  # pixel step of the finite differences giving barycentric gradients
 _PAIRS = 1 << 21  # (pixel, triangle) pairs evaluated at once
 
@@ -73,8 +78,10 @@ def ambiguous_mesh(vertices: Any, faces: Any, camera: Any, width: int, height: i
                    cull_backfaces: bool = False, edge_eps: float = MESH_EDGE_EPS,
                    depth_rtol: float = MESH_DEPTH_RTOL) -> np.ndarray:
     """Pixels of :func:`render_mesh` whose owner is not decided beyond rounding: a candidate
-    surface's edge passes within ``edge_eps`` pixels of the centre, or two candidate depths
-    (or a depth and a clip bound) are within ``depth_rtol`` relative. Bool, buffer shape."""
+    surface's edge passes within ``edge_eps`` pixels of the centre, two candidate depths (or a
+    depth and a clip bound) are within ``depth_rtol`` relative, or a candidate's float64 hit
+    point lies outside its face's box (``MESH_OFF_BOX``: the ray in the face's plane, the depth
+    rounding noise). Bool, buffer shape."""
     eps = _checks.real_scalar(edge_eps, "edge_eps", nonnegative=True)
     rtol = _checks.real_scalar(depth_rtol, "depth_rtol", nonnegative=True)
     return _render(vertices, faces, camera, width, height, near, far, cull_backfaces, True,
@@ -121,12 +128,12 @@ def _render_one(V, F, cam, args, cull, want_amb, eps, rtol):
     cand = []  # (pixel, face, depth, min signed edge distance in px) of every candidate
     for c0 in range(0, len(tris), chunk):
         tc = tris[c0:c0 + chunk]
-        layers = _intersect(cam, V, F[tc], uv, cull)
+        layers = _intersect(cam, V, F[tc], uv, cull, want_amb)
         if want_amb:
             du = _shift(uv, 0, args.line)
             layers_u = _intersect(cam, V, F[tc], du, cull)
             layers_v = _intersect(cam, V, F[tc], _shift(uv, 1, args.line), cull) if not args.line else None
-        for li, (s, b) in enumerate(layers):
+        for li, (s, b, off) in enumerate(layers):
             with np.errstate(invalid="ignore"):
                 inside = np.all(b >= 0, axis=2)
                 good = inside & (s > lo) & (s < hi) & (s >= near) & (s <= far)
@@ -151,10 +158,11 @@ def _render_one(V, F, cam, args, cull, want_amb, eps, rtol):
                     gn = np.sqrt(sum(g * g for g in grads))
                     dist = np.min(b / gn, axis=2)
                     tol = rtol * np.abs(s) + 1e-300
-                    maybe = (np.isfinite(s) & (dist >= -eps) & (s > lo - tol) & (s < hi + tol)
+                    edge_on = off & inside  # a noise hit: its barycentric gradients are noise too
+                    maybe = (np.isfinite(s) & ((dist >= -eps) | edge_on) & (s > lo - tol) & (s < hi + tol)
                              & (s >= near - tol) & (s <= far + tol))
                     sure = ((dist > eps) & (s > lo + tol) & (s < hi - tol)
-                            & (s >= near + tol) & (s <= far - tol))
+                            & (s >= near + tol) & (s <= far - tol) & ~off)
                 p_i, t_i = np.nonzero(maybe)
                 cand.append((p_i, tc[t_i], s[p_i, t_i], sure[p_i, t_i]))
     best_b[best_f < 0] = 0.0
@@ -191,6 +199,23 @@ def _f32(x):
         return x.astype(np.float32) + np.float32(0.0)
 
 
+def _off_box(O, D, s, b, *corners):
+    """(P, T) bool: the float64 hits (depth s finite, barycentrics b >= 0) whose point O + s D
+    lies outside the box of the face's corners ((T, d) each) by more than MESH_OFF_BOX of its
+    magnitude plus the box's size (max norms)."""
+    off = np.zeros(s.shape, bool)
+    with np.errstate(all="ignore"):
+        p, t = np.nonzero(np.isfinite(s) & np.all(b >= 0, axis=2))
+        if len(p):
+            X = O[p] + s[p, t][:, None] * D[p]
+            lo = np.minimum.reduce([c[t] for c in corners])
+            hi = np.maximum.reduce([c[t] for c in corners])
+            out = np.max(np.maximum(lo - X, X - hi), axis=-1)
+            scale = np.max(np.abs(X), axis=-1) + np.max(hi - lo, axis=-1)
+            off[p, t] = out > MESH_OFF_BOX * scale
+    return off
+
+
 def _dot(a, b):
     """a . b over the last axis, as the kernels evaluate it: (a0 b0 + a1 b1) + a2 b2."""
     return (a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]) + a[..., 2] * b[..., 2]
@@ -203,15 +228,18 @@ def _cross(a, b):
     return np.stack(np.broadcast_arrays(a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), -1)
 
 
-def _intersect(cam: Camera, V, F, uv, cull):
-    """Layers of (depth (P, T), barycentrics (P, T, nb)) of each pixel's preimage with each face;
-    NaN depth where there is no intersection. Every operation is written out in the order the
+def _intersect(cam: Camera, V, F, uv, cull, want_off=False):
+    """Layers of (depth (P, T), barycentrics (P, T, nb), off (P, T)) of each pixel's preimage with
+    each face; NaN depth where there is no intersection. ``off`` (None unless ``want_off``): the
+    float64 hit point lies outside the face's box by more than rounding (``_off_box``), where the
+    ray lies in the face's plane up to rounding and its depth is noise (never for the
+    para-perspective curves, whose caster walks depth pieces). Every operation is written out in the order the
     Warp ray caster uses, so the two agree bit for bit."""
     if isinstance(cam, ParaPerspective):
         return _intersect_curve(cam, V, F, uv, cull)
     O, D = cam.rays(uv)
     if cam.world_dim == 2:
-        return [_intersect_segments(O, D, V, F, cull)]
+        return [_intersect_segments(O, D, V, F, cull, want_off)]
     v0, v1, v2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
     e1, e2 = (v1 - v0)[None], (v2 - v0)[None]
     Dp, Op = D[:, None, :], O[:, None, :]
@@ -230,10 +258,11 @@ def _intersect(cam: Camera, V, F, uv, cull):
             bad |= ~(_dot(Dp, _cross(e1, e2)) < 0)
         s = np.where(bad, np.nan, s)
         b = np.stack([(1.0 - b1) - b2, b1, b2], axis=2)
-    return [(s, b)]
+        off = _off_box(O, D, s, b, v0, v1, v2) if want_off else None
+    return [(s, b, off)]
 
 
-def _intersect_segments(O, D, V, F, cull):
+def _intersect_segments(O, D, V, F, cull, want_off=False):
     v0, v1 = V[F[:, 0]], V[F[:, 1]]
     ex, ey = (v1[:, 0] - v0[:, 0])[None], (v1[:, 1] - v0[:, 1])[None]
     dx, dy = D[:, None, 0], D[:, None, 1]
@@ -248,7 +277,9 @@ def _intersect_segments(O, D, V, F, cull):
         if cull:
             bad |= ~(dx * ey - dy * ex < 0)   # normal (e_y, -e_x) against D
     s = np.where(bad, np.nan, s)
-    return s, np.stack(np.broadcast_arrays(1.0 - beta, beta), axis=2)
+    b = np.stack(np.broadcast_arrays(1.0 - beta, beta), axis=2)
+    off = _off_box(O[:, :2], D[:, :2], s, b, v0[:, :2], v1[:, :2]) if want_off else None
+    return s, b, off
 
 
 def _intersect_curve(cam: ParaPerspective, V, F, uv, cull):
@@ -290,5 +321,6 @@ def _intersect_curve(cam: ParaPerspective, V, F, uv, cull):
                 gg = (g * g) * zz
                 tang = np.stack(np.broadcast_arrays(aa[:, None] / gg, bb[:, None] / gg, np.ones_like(g)), axis=2)
                 bad |= ~(_dot(tang, n[None]) < 0)
-            layers.append((np.where(bad, np.nan, s), np.stack([(1.0 - b1) - b2, b1, b2], axis=2)))
+            layers.append((np.where(bad, np.nan, s), np.stack([(1.0 - b1) - b2, b1, b2], axis=2),
+                           np.zeros(s.shape, bool)))
     return layers
