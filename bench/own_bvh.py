@@ -344,6 +344,7 @@ def own_tree_caster(regs: int, block: int, vector: bool = False):
         spans, node, pop_ok = node_spans, node_links, pop_test
 
     ray, Params = km.ray_from_stage, km.RayStage
+    pixel_ray = km._pixel_ray(ray, Params)
     options = {"module": "unique", "cuda_max_registers": regs,
                "module_options": {"fuse_fp": False, "block_dim": block}}
 
@@ -362,17 +363,13 @@ def own_tree_caster(regs: int, block: int, vector: bool = False):
             return
         ci = p[0]
         i = (ci * height + p[1]) * width + p[2]
-        rd = ray(cams[ci], wp.float64(p[2]) + wp.float64(0.5), wp.float64(p[1]) + wp.float64(0.5))
-        O = wp.vec3d(rd[0, 0], rd[0, 1], rd[0, 2])
-        D = wp.vec3d(rd[1, 0], rd[1, 1], rd[1, 2])
+        O, D = pixel_ray(cams[ci], p[2], p[1])
         best = wp.int64(km.EMPTY)
         won = int(-1)
         bb = wp.vec3d(km.ZERO, km.ZERO, km.ZERO)
-        seg = km.clip_to_box(O, D, span[ci, 0], span[ci, 1], box_lo, box_hi)
-        s0 = seg[0]
-        s1 = seg[1]
-        m = wp.max(wp.max(wp.abs(D[0]), wp.abs(D[1])), wp.abs(D[2]))
-        if km.finite(O[0] + O[1] + O[2] + m) and m > km.ZERO and s0 <= s1:
+        s0, s1, cast = km.clipped_span(O, D, span[ci, 0], span[ci, 1], box_lo, box_hi)
+        if cast:
+            m = wp.max(wp.max(wp.abs(D[0]), wp.abs(D[1])), wp.abs(D[2]))
             # float32 traversal in distance from the clipped start point along the unit
             # direction; |D| = nd without overflow or underflow (inf for |D| beyond float64
             # only weakens the limit)

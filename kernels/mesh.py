@@ -496,9 +496,33 @@ def clip_to_box(O: wp.vec3d, D: wp.vec3d, s0: wp.float64, s1: wp.float64, box_lo
     return wp.vec2d(s0, s1)
 
 
+@wp.func
+def clipped_span(O: wp.vec3d, D: wp.vec3d, s0: wp.float64, s1: wp.float64, box_lo: wp.vec3d,
+                 box_hi: wp.vec3d):
+    """(s0, s1, cast): the depth span (s0, s1) of ray O + s D cut to the box, and whether the ray
+    is cast at all (finite origin, a finite non-zero direction, a non-empty span)."""
+    seg = clip_to_box(O, D, s0, s1, box_lo, box_hi)
+    m = wp.max(wp.max(wp.abs(D[0]), wp.abs(D[1])), wp.abs(D[2]))
+    return seg[0], seg[1], finite(O[0] + O[1] + O[2] + m) and m > ZERO and seg[0] <= seg[1]
+
+
+def _pixel_ray(ray, Params):
+    """The Warp function (cam, col, row) -> (origin, direction) of a pixel centre's ray for the
+    ray family ``ray`` (parameters ``Params``)."""
+    @wp.func
+    def pixel_ray(cam: Params, col: int, row: int):
+        """Origin and direction of the ray of pixel centre (col + 0.5, row + 0.5)."""
+        rd = ray(cam, wp.float64(col) + wp.float64(0.5), wp.float64(row) + wp.float64(0.5))
+        return wp.vec3d(rd[0, 0], rd[0, 1], rd[0, 2]), wp.vec3d(rd[1, 0], rd[1, 1], rd[1, 2])
+
+    return pixel_ray
+
+
 def _make_raycast(ray, Params, **options):
     # rows[r] is BVH item r's primitive, face items[r]; the winner's barycentrics are
     # recomputed after the traversal (same test, same numbers) so the loop carries one key.
+    pixel_ray = _pixel_ray(ray, Params)
+
     @wp.kernel(enable_backward=False, **options)
     def raycast(rows: wp.array2d(dtype=wp.float64), items: wp.array(dtype=wp.int32), bvh: wp.uint64,
                 cams: wp.array(dtype=Params), span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d,
@@ -525,17 +549,12 @@ def _make_raycast(ray, Params, **options):
             return
         ci = p[0]
         i = (ci * height + p[1]) * width + p[2]
-        rd = ray(cams[ci], wp.float64(p[2]) + wp.float64(0.5), wp.float64(p[1]) + wp.float64(0.5))
-        O = wp.vec3d(rd[0, 0], rd[0, 1], rd[0, 2])
-        D = wp.vec3d(rd[1, 0], rd[1, 1], rd[1, 2])
+        O, D = pixel_ray(cams[ci], p[2], p[1])
         best = EMPTY
         won = int(-1)
         bb = wp.vec3d(ZERO, ZERO, ZERO)
-        seg = clip_to_box(O, D, span[ci, 0], span[ci, 1], box_lo, box_hi)
-        s0 = seg[0]
-        s1 = seg[1]
-        m = wp.max(wp.max(wp.abs(D[0]), wp.abs(D[1])), wp.abs(D[2]))
-        if finite(O[0] + O[1] + O[2] + m) and m > ZERO and s0 <= s1:
+        s0, s1, cast = clipped_span(O, D, span[ci, 0], span[ci, 1], box_lo, box_hi)
+        if cast:
             # float32 traversal along the unit direction from the clipped start, relative to the
             # centre (as the BVH's boxes), in distance (depth times nd = |D|)
             start = (O + s0 * D) - centre
@@ -824,6 +843,8 @@ def _make_raycast_filtered(ray, Params, **options):
     # winner's test gives the barycentrics. A pixel with more possible hits is traversed again with
     # FILTER_SLOTS slots within the limit reached; beyond that it is listed for the exact caster's
     # redo launch (face REDO, depth its limit).
+    pixel_ray = _pixel_ray(ray, Params)
+
     @wp.kernel(enable_backward=False, **options)
     def raycast_filtered(rows: wp.array2d(dtype=wp.float64), items: wp.array(dtype=wp.int32), bvh: wp.uint64,
                          rows32: wp.array(dtype=wp.vec4f), cams: wp.array(dtype=Params),
@@ -841,16 +862,11 @@ def _make_raycast_filtered(ray, Params, **options):
             return
         ci = p[0]
         i = (ci * height + p[1]) * width + p[2]
-        rd = ray(cams[ci], wp.float64(p[2]) + wp.float64(0.5), wp.float64(p[1]) + wp.float64(0.5))
-        O = wp.vec3d(rd[0, 0], rd[0, 1], rd[0, 2])
-        D = wp.vec3d(rd[1, 0], rd[1, 1], rd[1, 2])
+        O, D = pixel_ray(cams[ci], p[2], p[1])
         best = EMPTY
         hb = wp.vec4d(ZERO, ZERO, ZERO, ZERO)
-        seg = clip_to_box(O, D, span[ci, 0], span[ci, 1], box_lo, box_hi)
-        s0 = seg[0]
-        s1 = seg[1]
-        m = wp.max(wp.max(wp.abs(D[0]), wp.abs(D[1])), wp.abs(D[2]))
-        if finite(O[0] + O[1] + O[2] + m) and m > ZERO and s0 <= s1:
+        s0, s1, cast = clipped_span(O, D, span[ci, 0], span[ci, 1], box_lo, box_hi)
+        if cast:
             start = (O + s0 * D) - centre  # BVH boxes are relative to the centre
             org = wp.vec3f(wp.float32(start[0]), wp.float32(start[1]), wp.float32(start[2]))
             nd = ray_length(D)
@@ -878,10 +894,7 @@ def _make_raycast_filtered(ray, Params, **options):
                     redo_list[t0 + wp.atomic_add(redo_count, task, 1)] = i
                     return
                 n = FILTER_SLOTS
-            cj = opaque(ci)
-            rd = ray(cams[cj], wp.float64(opaque(p[2])) + wp.float64(0.5), wp.float64(opaque(p[1])) + wp.float64(0.5))
-            O = wp.vec3d(rd[0, 0], rd[0, 1], rd[0, 2])
-            D = wp.vec3d(rd[1, 0], rd[1, 1], rd[1, 2])
+            O, D = pixel_ray(cams[opaque(ci)], opaque(p[2]), opaque(p[1]))
             if n == 0:
                 for k in range(2):
                     best, hb = resolve(O, D, rows, items, c[k], cull, lo, hi, near, far, best, hb)
