@@ -8,7 +8,8 @@
 # (.device/warpcache: CUDA kernels precompiled here by `python bench/device_prep.py`)
 #   3. (nothing to carry):                                   bash bench/device_run.sh bench
 #   (or "profile": ncu on the ray caster and the point render, compute-sanitizer memcheck;
-#    "memcheck": the memcheck alone;
+#    "memcheck": the memcheck alone; "raytime": the ray caster's timings (tuning.py, mesh.py);
+#    "meshbench": bench's mesh matrix alone;
 #    "tune": bench/tuning.py's ray caster variants, precompiled with
 #    `python bench/device_prep.py --tuning`). Several modes may be given: device_run.sh tune tests
 # Warp's CPU compiler is unpacked too, so the tests compare cpu and cuda:0 in one process.
@@ -35,6 +36,14 @@ if has tune; then
   for t in ${TUNE:-raycast}; do
     timeout ${TUNE_LIMIT:-150} python3 bench/tuning.py $t --json "$OUT/tune_$t.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/tune.txt"
   done
+fi
+if has raytime; then
+  # the ray caster as committed against the exact caster and Warp's bare query (tuning.py), then
+  # bench/mesh.py's per-kernel times of one library call
+  timeout ${TUNE_LIMIT:-200} python3 bench/tuning.py raycast --device cuda:0 --repeats 15 \
+    --only "library_filtered|library_exact|bare', 128, 'sah', 1" --json "$OUT/tune_raytime.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/raytime.txt"
+  timeout ${QUICK_LIMIT:-100} python3 bench/mesh.py --device cuda:0 --repeats 15 --reference-max 0 --faces 1000000 \
+    --width 1920 --height 1080 --bvh sah --methods raycast --json "$OUT/mesh_raytime.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/raytime.txt"
 fi
 if has tests || has points; then
   suite=tests
@@ -106,10 +115,14 @@ if has bench; then
               "--n 10000000 --width 640 --height 480 --camera ParaPerspective --baselines none"; do
     timeout 100 $P $args 2>&1 | grep -v "^Module" | tee -a "$OUT/points_gpu.txt"
   done
+fi
+if has bench || has meshbench; then
+  # issue 4's matrix: 10^5 and 10^6 faces at 640x480 and 1920x1080, both methods, and the LBVH
   M="python3 bench/mesh.py --device cuda:0 --repeats 20 --reference-max 0"
   for args in "--faces 1000000 --width 1920 --height 1080 --bvh sah" \
               "--faces 1000000 --width 1920 --height 1080 --bvh lbvh" \
               "--faces 100000 --width 640 --height 480 --bvh sah" \
+              "--faces 100000 --width 1920 --height 1080 --bvh sah" \
               "--faces 1000000 --width 640 --height 480 --bvh sah"; do
     timeout 100 $M $args 2>&1 | grep -v "^Module" | tee -a "$OUT/mesh_gpu.txt"
   done
