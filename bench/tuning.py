@@ -217,7 +217,8 @@ def tune_raycast(a, dev, sync, rows) -> None:
         def both(kern=kern, finputs=finputs, einputs=einputs, redo_count=redo_count):
             redo_count.zero_()
             wp.launch(kern, dim=total, device=dev, inputs=finputs, **block)
-            wp.launch(km.RAYCAST["stage"], dim=total, device=dev, inputs=einputs, **block)
+            wp.launch(km.RAYCAST["stage"], dim=total, device=dev, inputs=einputs, **block,
+                      **ck.mesh.redo_blocks(dev))
 
         record(("library_filtered", regs), both, out)
     for key, kern in raycast_variants().items():

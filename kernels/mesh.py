@@ -922,6 +922,11 @@ RAYCAST_MAX_REGISTERS = 80
 #: 0.95 ms in row-major order, 0.81 ms in 8 x 4 tiles; 2-core CPU, 10^5 faces at 640 x 480, both
 #: in one process: 110-111 ms, 104-105 ms). None: row-major order.
 RAYCAST_TILE = (8, 4)
+#: The exact caster's redo launch (the pixels the filtered caster left, usually none) runs on at
+#: most this many blocks per SM, each thread striding over the list (Warp's grid-stride loop):
+#: a launch of one block per 128 pixels, each thread reading the count and leaving, took 0.016 ms
+#: on an H100 at 1920 x 1080 with nothing to redo.
+RAYCAST_REDO_BLOCKS_PER_SM = 6
 RAYCAST_MODULE = "camkernels.kernels.raycast"
 wp.set_module_options({"fuse_fp": False, "block_dim": RAYCAST_BLOCK_DIM}, module=RAYCAST_MODULE)
 _RAYCAST_OPTIONS = {"module": RAYCAST_MODULE, "cuda_max_registers": RAYCAST_MAX_REGISTERS}
