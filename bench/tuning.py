@@ -218,7 +218,7 @@ def tune_raycast(a, dev, sync, rows) -> None:
             redo_count.zero_()
             wp.launch(kern, dim=total, device=dev, inputs=finputs, **block)
             wp.launch(km.RAYCAST["stage"], dim=total, device=dev, inputs=einputs, **block,
-                      **ck.mesh.redo_blocks(dev))
+                      **ck.mesh._redo_blocks(dev))
 
         record(("library_filtered", regs), both, out)
     for key, kern in raycast_variants().items():

@@ -456,11 +456,11 @@ def _raycast(mesh: DeviceMesh, cams, args, cull, empty_mesh, depth, face, bary) 
                       device=dev, **block) for k, (a, b) in enumerate(ranges)], [exact.module], dev)
     _cpu.run([partial(wp.launch, exact, dim=b - a, inputs=[rows, items, wp.uint64(bvh_id), *common, a, k,
                                                             redo_list, redo_count, depth, face, bary],
-                      device=dev, **block, **redo_blocks(dev)) for k, (a, b) in enumerate(ranges)],
+                      device=dev, **block, **_redo_blocks(dev)) for k, (a, b) in enumerate(ranges)],
              [exact.module], dev)
 
 
-def redo_blocks(dev: str) -> dict:
+def _redo_blocks(dev: str) -> dict:
     """wp.launch's max_blocks for the exact caster's redo launch on ``dev`` (none on the CPU)."""
     if not dev.startswith("cuda"):
         return {}
