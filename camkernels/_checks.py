@@ -20,21 +20,29 @@ def _describe(x: Any) -> str:
 
 
 def float_matrix(x: Any, name: str, shape: tuple[int, ...]) -> np.ndarray:
-    """A finite float64 array of exactly ``shape`` (a copy, read-only)."""
-    try:
-        a = np.array(x, dtype=np.float64, copy=True)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a real array of shape {shape}, got {_describe(x)}") from None
-    if a.dtype.kind != "f":
-        raise TypeError(f"{name} must be a real array of shape {shape}, got {_describe(x)}")
-    if np.iscomplexobj(np.asarray(x)):
-        raise TypeError(f"{name} must be real, got a complex array")
+    """A finite float64 array of exactly ``shape`` (a copy, read-only). Integer and float inputs
+    are accepted; strings, bools, objects and complex numbers are not."""
+    raw = _numeric(x, name, f"a real array of shape {shape}")
+    a = np.array(raw, dtype=np.float64, copy=True)
     if a.shape != shape:
         raise ValueError(f"{name} must have shape {shape}, got shape {a.shape}")
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{name} must be finite, got {a.tolist()}")
     a.setflags(write=False)
     return a
+
+
+def _numeric(x: Any, name: str, what: str) -> np.ndarray:
+    """``x`` as a numpy array of an integer or floating dtype (TypeError otherwise)."""
+    try:
+        raw = np.asarray(x)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be {what}, got {_describe(x)}") from None
+    if raw.dtype.kind == "c":
+        raise TypeError(f"{name} must be real, got a complex array")
+    if raw.dtype.kind not in "fiu":
+        raise TypeError(f"{name} must be {what}, got {_describe(raw)}")
+    return raw
 
 
 def real_scalar(x: Any, name: str, *, positive: bool = False, nonzero: bool = False,
@@ -110,36 +118,41 @@ def radius(x: Any) -> float:
 
 
 def points_array(x: Any, name: str = "points", dim: int = 3) -> np.ndarray:
-    """An (N, dim) floating-point numpy array (float32 and float64 kept, other floats to float64).
+    """An (N, dim) floating-point numpy array: float32 and float64 kept, float16 converted to
+    float32 (exactly); lists and tuples become float64. Wider floats (longdouble) are refused
+    (TypeError): float64 would round them.
 
     Non-finite coordinates are allowed: such points are never rendered.
     """
     if isinstance(x, np.ndarray):
         a = x
     elif isinstance(x, (list, tuple)):
-        try:
-            a = np.asarray(x, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise TypeError(f"{name} must be a floating-point array of shape (N, {dim})") from None
+        raw = _numeric(x, name, f"a floating-point array of shape (N, {dim})")
+        if raw.dtype.kind == "f" and raw.dtype.itemsize > 8:
+            a = raw  # refused below
+        else:
+            a = raw.astype(np.float64)
         if a.size == 0:
             a = a.reshape(0, dim)
     else:
         raise TypeError(f"{name} must be a floating-point array of shape (N, {dim}), got {_describe(x)}")
     if a.dtype.kind != "f":
-        raise TypeError(f"{name} must have a floating-point dtype (float32 or float64), got {a.dtype}")
+        raise TypeError(f"{name} must have a floating-point dtype (float16, float32 or float64), got {a.dtype}")
+    if a.dtype.itemsize > 8:
+        raise TypeError(f"{name} must have dtype float16, float32 or float64, got {a.dtype} "
+                        "(float64 would round it: convert explicitly if that is meant)")
     if a.ndim != 2 or a.shape[1] != dim:
         raise ValueError(f"{name} must have shape (N, {dim}), got {a.shape}")
-    if a.dtype not in (np.float32, np.float64):
-        a = a.astype(np.float64)
+    if a.dtype.itemsize == 2:
+        a = a.astype(np.float32)
+    elif a.dtype not in (np.float32, np.float64):
+        a = a.astype(np.float64)  # a longdouble of float64's width
     return a
 
 
 def image_coords(x: Any, name: str, dim: int) -> np.ndarray:
     """Image coordinates: (N, 2) for 2D images, (N,) for the 1D line camera; float64."""
-    a = np.asarray(x)
-    if a.dtype.kind not in "fiu" or a.dtype == np.bool_:
-        raise TypeError(f"{name} must be a real array, got dtype {a.dtype}")
-    a = a.astype(np.float64)
+    a = _numeric(x, name, "a real array").astype(np.float64)
     if dim == 1:
         if a.ndim != 1:
             raise ValueError(f"{name} must have shape (N,) for a line camera, got {a.shape}")
@@ -149,9 +162,7 @@ def image_coords(x: Any, name: str, dim: int) -> np.ndarray:
 
 
 def depth_values(x: Any, n: int, name: str = "depth") -> np.ndarray:
-    a = np.asarray(x)
-    if a.dtype.kind not in "fiu" or a.dtype == np.bool_:
-        raise TypeError(f"{name} must be real, got dtype {a.dtype}")
+    a = _numeric(x, name, "real")
     a = np.broadcast_to(a.astype(np.float64), (n,)) if a.ndim == 0 else a.astype(np.float64)
     if a.shape != (n,):
         raise ValueError(f"{name} must be a scalar or have shape ({n},), got {a.shape}")

@@ -19,15 +19,25 @@ SINGULAR_TOL = 1e-12
 
 
 def as_projection_matrix(P: Any, name: str = "P") -> np.ndarray:
-    """Validate a rank-3, finite (3, 4) matrix and return it as float64."""
+    """Validate a rank-3, finite (3, 4) matrix and return it as float64 (unscaled)."""
     P = _checks.float_matrix(P, name, (3, 4))
-    s = np.linalg.svd(P, compute_uv=False)
+    peak = np.abs(P).max()
+    s = np.linalg.svd(P / peak, compute_uv=False) if peak > 0 else np.zeros(3)
     if not s[2] > 1e-12 * s[0]:
-        raise ValueError(f"{name} must have rank 3, got singular values {s.tolist()}")
+        raise ValueError(f"{name} must have rank 3, got singular values {(s * peak).tolist()}")
     return P
 
 
+def _unit(P: Any) -> np.ndarray:
+    """A validated P divided by its largest entry: P is homogeneous, and every scale-invariant
+    quantity below is computed from this copy so that no determinant or norm over- or
+    underflows (``1e150 * P`` is the same camera as ``P``)."""
+    P = as_projection_matrix(P)
+    return P / np.abs(P).max()
+
+
 def _singular_ratio(M: np.ndarray) -> float:
+    M = M / np.abs(M).max()
     norms = np.linalg.norm(M, axis=1)
     if np.any(norms == 0):
         return 0.0
@@ -38,7 +48,7 @@ def classify(P: Any) -> Literal["finite", "affine", "infinite"]:
     """Classify a camera: ``"finite"`` (det M != 0), ``"affine"`` (last row (0, 0, 0, p34):
     the principal plane is the plane at infinity) or ``"infinite"`` (a non-affine camera at
     infinity: M singular, last row not of that form)."""
-    P = as_projection_matrix(P)
+    P = _unit(P)
     M = P[:, :3]
     if _singular_ratio(M) > SINGULAR_TOL:
         return "finite"
@@ -47,11 +57,12 @@ def classify(P: Any) -> Literal["finite", "affine", "infinite"]:
     return "infinite"
 
 
-def _finite(P: Any, what: str) -> np.ndarray:
+def _finite(P: Any, what: str, *, unit: bool = True) -> np.ndarray:
+    """A validated finite camera, divided by its largest entry unless ``unit`` is False."""
     P = as_projection_matrix(P)
     if _singular_ratio(P[:, :3]) <= SINGULAR_TOL:
         raise ValueError(f"{what} needs a finite camera (det M != 0); P is a camera at infinity")
-    return P
+    return P / np.abs(P).max() if unit else P
 
 
 def camera_center(P: Any) -> np.ndarray:
@@ -63,7 +74,7 @@ def camera_center(P: Any) -> np.ndarray:
     ``(d, 0)`` with ``M d = 0`` and ``||d|| = 1`` for a camera at infinity (d oriented as the
     viewing direction, see :func:`viewing_direction`).
     """
-    P = as_projection_matrix(P)
+    P = _unit(P)
     cols = [P[:, j] for j in range(4)]
 
     def det(i: int, j: int, k: int) -> float:
@@ -80,7 +91,7 @@ def viewing_direction(P: Any) -> np.ndarray:
     M), oriented along ``m^1 x m^2`` (for an affine camera ``P = [K2 R2 | t; 0 1]`` this is the
     camera's z axis ``r1 x r2``). Falls back to ``m^3 x m^1`` then ``m^2 x m^3`` when the first
     rows are parallel."""
-    P = as_projection_matrix(P)
+    P = _unit(P)
     M = P[:, :3]
     if _singular_ratio(M) > SINGULAR_TOL:
         raise ValueError("viewing_direction needs a camera at infinity (det M == 0); "
@@ -107,9 +118,12 @@ def axis_planes(P: Any) -> tuple[np.ndarray, np.ndarray]:
 
 
 def principal_point(P: Any) -> np.ndarray:
-    """The principal point ``x0 = M m^3`` in pixels, shape (2,). Undefined (ValueError) for affine
-    cameras, whose principal plane is the plane at infinity."""
-    P = as_projection_matrix(P)
+    """The principal point ``x0 = M m^3`` in pixels, shape (2,): the image of the principal axis
+    (H&Z 6.2.1), the foot of the perpendicular from the centre to the image plane for a finite
+    camera. For a non-affine camera at infinity ``M m^3`` is still defined: the vanishing point
+    of the principal plane's normal direction. Undefined (ValueError) for affine cameras, whose
+    principal plane is the plane at infinity."""
+    P = _unit(P)
     M = P[:, :3]
     x0 = M @ M[2]
     if x0[2] == 0 or np.linalg.norm(M[2]) <= SINGULAR_TOL * np.linalg.norm(M):
@@ -132,8 +146,8 @@ def column_points(P: Any) -> np.ndarray:
     return as_projection_matrix(P).T.copy()
 
 
-def _homogeneous(X: Any, name: str = "X") -> np.ndarray:
-    a = np.asarray(X, dtype=np.float64)
+def _homogeneous(X: Any, name: str = "X") -> tuple[np.ndarray, bool]:
+    a = _checks._numeric(X, name, "a real array of shape (N, 3) or (N, 4)").astype(np.float64)
     one = a.ndim == 1
     a = np.atleast_2d(a)
     if a.ndim != 2 or a.shape[1] not in (3, 4):
@@ -154,7 +168,7 @@ def depth(P: Any, X: Any) -> np.ndarray:
         P: (3, 4) finite camera.
         X: (N, 3) Euclidean or (N, 4) homogeneous points (or a single point).
     Returns:
-        (N,) float64 (a float for a single point).
+        (N,) float64 (a float for a single point); NaN for non-finite points.
     """
     P = _finite(P, "depth")
     Xh, one = _homogeneous(X)
@@ -186,8 +200,10 @@ def back_project(P: Any, x: Any) -> tuple[np.ndarray, np.ndarray]:
     Returns:
         origin (N, 3), direction (N, 3) unit vectors, float64.
     """
-    P = as_projection_matrix(P)
+    P = _unit(P)
     x = _checks.image_coords(x, "x", 2)
+    if not np.all(np.isfinite(x)):
+        raise ValueError("x must be finite pixel coordinates")
     xh = np.column_stack([x, np.ones(len(x))])
     M = P[:, :3]
     if _singular_ratio(M) > SINGULAR_TOL:
@@ -240,17 +256,24 @@ def vanishing_point(P: Any, direction: Any) -> np.ndarray:
     (N, 3)); divide by the last coordinate for pixels (zero for directions parallel to the image
     plane)."""
     P = as_projection_matrix(P)
-    d = np.asarray(direction, dtype=np.float64)
+    d = _checks._numeric(direction, "direction", "a real array of shape (3,) or (N, 3)")
+    d = d.astype(np.float64)
     if d.shape[-1:] != (3,) or d.ndim > 2:
         raise ValueError(f"direction must have shape (3,) or (N, 3), got {d.shape}")
+    if not np.all(np.isfinite(d)):
+        raise ValueError("direction must be finite")
+    if np.any(np.abs(d).max(axis=-1) == 0):
+        raise ValueError("direction must be non-zero (the zero vector is no direction)")
     return d @ P[:, :3].T
 
 
 def vanishing_line(P: Any, normal: Any) -> np.ndarray:
     """Vanishing line of planes with normal n for a finite camera: ``l = M^-T n`` (homogeneous
     image line (3,); ``l . v = 0`` for the vanishing point v of every direction in the plane)."""
-    P = _finite(P, "vanishing_line")
+    P = _finite(P, "vanishing_line", unit=False)
     n = _checks.float_matrix(normal, "normal", (3,))
+    if not np.abs(n).max() > 0:
+        raise ValueError("normal must be non-zero")
     return np.linalg.solve(P[:, :3].T, n)
 
 
@@ -262,9 +285,19 @@ def affine_approximation(P: Any, zbar: float | None = None) -> np.ndarray:
 
     ``zbar`` defaults to ``d0 = t3``, the depth of the world origin (H&Z's choice). For a point at
     depth ``zbar + D`` the image error is ``x_affine - x_proj = (D / zbar) (x_proj - x0)``.
+
+    The reference plane must lie in front of the camera: ``zbar > 0`` (ValueError otherwise,
+    also when the default ``d0`` is not positive: the world origin is on or behind the principal
+    plane; pass ``zbar`` then).
     """
     K, R, t = decompose(P)
-    z = t[2] if zbar is None else _checks.real_scalar(zbar, "zbar", nonzero=True)
+    if zbar is None:
+        if not t[2] > 0:
+            raise ValueError(f"zbar defaults to d0 = t3, the depth of the world origin, which is "
+                             f"{t[2]:.6g}: not in front of the camera; pass zbar > 0")
+        z = t[2]
+    else:
+        z = _checks.real_scalar(zbar, "zbar", positive=True)
     A = np.zeros((3, 4))
     A[:2, :3] = R[:2]
     A[:2, 3] = t[:2]

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 import camkernels as ck
@@ -126,18 +126,52 @@ def test_affine_family_matrix_forms(model, data):
         expect = cam.K2 @ rows
     expect[:, 3] += pp
     np.testing.assert_allclose(P[:2], expect, atol=1e-12 * np.abs(P).max())
-    K2 = cam.K2
-    expected_class = ("affine" if abs(K2[0, 1]) > 1e-9 * K2.max() else
-                      "weak_perspective" if abs(K2[0, 0] - K2[1, 1]) > 1e-9 * K2.max() else
-                      "scaled_orthographic" if abs(K2[0, 0] - 1) > 1e-9 * K2.max() else
-                      "orthographic")
-    assert cam.affine_class() == expected_class
-    if model == "Orthographic":
-        assert expected_class == "orthographic"
-    if model == "ScaledOrthographic":
-        assert expected_class in ("scaled_orthographic", "orthographic")
+    # the class each model belongs to, known from how it was built (not from K2 by the rule
+    # affine_class applies): the strategy draws k = f / dist >= 4.8 != 1; a weak perspective
+    # camera is only "weak_perspective" when its two scales differ and the affine one only
+    # "affine" when it has skew, so draws without (measure zero, but hypothesis tries round
+    # numbers) are skipped
     if model == "WeakPerspective":
-        assert expected_class != "affine"
+        assume(abs(cam.alpha_x - cam.alpha_y) > 1e-6 * cam.alpha_x)
+    if model == "AffineCamera":
+        assume(abs(cam.K2[0, 1]) > 1e-6 * cam.K2[0, 0])
+    known = {"Orthographic": "orthographic", "ScaledOrthographic": "scaled_orthographic",
+             "WeakPerspective": "weak_perspective", "AffineCamera": "affine"}[model]
+    assert cam.affine_class() == known
+    assert cam.is_orthographic() == (model == "Orthographic")
+    # the raw matrix, at any scale, lands in the same class
+    assert ck.AffineCamera(-2.5 * P).affine_class() == known
+
+
+def test_affine_classes_of_known_cameras():
+    """Each rung of the hierarchy (H&Z 6.3.4) from parameters whose class is known, including the
+    boundary cases: equal weak-perspective scales are scaled orthographic, k = 1 is orthographic,
+    an AffineCamera without skew is weak perspective."""
+    R = geometry.look_at([1, 2, 3], [0, 0, 0])[0]
+    t = np.array([0.1, 0.2, 0.3])
+    cases = [
+        (ck.Orthographic(R, t, principal_point=(3, 4)), "orthographic"),
+        (ck.ScaledOrthographic(R, t, 1.0), "orthographic"),
+        (ck.ScaledOrthographic(R, t, 0.5), "scaled_orthographic"),
+        (ck.WeakPerspective(R, t, 2.0, 2.0), "scaled_orthographic"),
+        (ck.WeakPerspective(R, t, 1.0, 1.0), "orthographic"),
+        (ck.WeakPerspective(R, t, 2.0, 2.5), "weak_perspective"),
+        (ck.AffineCamera.from_pinhole(ck.Pinhole.from_intrinsics(fx=3, fy=4, R=R, t=t), 1.0),
+         "weak_perspective"),
+        (ck.AffineCamera.from_pinhole(ck.Pinhole.from_intrinsics(fx=3, fy=3, skew=0.5, R=R, t=t),
+                                      1.0), "affine"),
+        (ck.AffineCamera(np.array([[1.0, 0, 0, 5], [0, 1, 0, 6], [0, 0, 0, 1]])), "orthographic"),
+        (ck.AffineCamera(np.array([[0, 3.0, 0, 5], [0, 0, 3, 6], [0, 0, 0, 1]])), "scaled_orthographic"),
+        (ck.AffineCamera(np.array([[0, 3.0, 0, 5], [0, 0, 3, 6], [0, 0, 0, 3]])), "orthographic"),
+        (ck.AffineCamera(np.array([[2.0, 0, 0, 5], [0, 3, 0, 6], [0, 0, 0, 1]])), "weak_perspective"),
+        (ck.AffineCamera(np.array([[2.0, 1, 0, 5], [0, 3, 0, 6], [0, 0, 0, 1]])), "affine"),
+        # rows orthogonal but of different lengths after a rotation: weak perspective
+        (ck.AffineCamera(np.vstack([np.append(2 * R[0], 0), np.append(3 * R[1], 0), [0, 0, 0, 1]])),
+         "weak_perspective"),
+    ]
+    for cam, known in cases:
+        assert cam.affine_class() == known, (cam, known)
+        assert ck.AffineCamera(cam.matrix()).affine_class() == known
 
 
 def test_affine_hierarchy_and_decomposition():
@@ -303,6 +337,168 @@ def test_line_camera_from_params():
     flipped = ck.LineCamera(-cam.matrix())
     np.testing.assert_allclose(flipped.project(X).depth, -pr.depth)
     assert not flipped.project(X).valid.any()
+
+
+# --- the same theory on random cameras ---------------------------------------------------
+
+def _pixels(rng, n=12):
+    return rng.uniform([0, 0], [32, 24], (n, 2))
+
+
+@given(data=st.data())
+def test_weak_perspective_equals_pinhole_on_plane_zbar_random(data):
+    """H&Z 6.3.3: the weak perspective camera of a pinhole about Z̄ images every point of the
+    plane z = Z̄ exactly where the pinhole does; off it, at depth z, it scales the pinhole image
+    about the principal point by z / Z̄."""
+    pin = data.draw(cameras("Pinhole", 32, 24))
+    zbar = pin.t[2] * data.draw(st.floats(0.25, 4.0))
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**31)))
+    uv = _pixels(rng)
+    pp = np.array([pin.cx, pin.cy])
+    straight = ck.Pinhole.from_intrinsics(fx=pin.fx, fy=pin.fy, cx=pin.cx, cy=pin.cy, R=pin.R, t=pin.t)
+    weak = ck.WeakPerspective.from_pinhole(straight, zbar)
+    assert weak.alpha_x == pytest.approx(pin.fx / zbar, rel=1e-14)
+    assert weak.alpha_y == pytest.approx(pin.fy / zbar, rel=1e-14)
+    # the skewed pinhole's zero-order approximation is a general affine camera
+    affine = ck.AffineCamera.from_pinhole(pin, zbar)
+    for cam, approx in ((straight, weak), (pin, affine)):
+        X = cam.back_project(uv, zbar)
+        np.testing.assert_allclose(cam.project(X).depth, zbar, rtol=1e-12)
+        np.testing.assert_allclose(cam.project(X).uv, uv, rtol=1e-12, atol=1e-9)
+        pr = approx.project(X)
+        np.testing.assert_allclose(pr.uv, uv, rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(pr.depth, zbar, rtol=1e-12)   # same frame: depth is z
+        for z in (0.5 * zbar, 1.7 * zbar):
+            Xz = cam.back_project(uv, z)
+            np.testing.assert_allclose(approx.project(Xz).uv, pp + (uv - pp) * (z / zbar),
+                                       rtol=1e-11, atol=1e-9)
+    if pin.skew != 0:
+        with pytest.raises(ValueError, match="skew"):
+            ck.WeakPerspective.from_pinhole(pin, zbar)
+
+
+@given(data=st.data())
+def test_paraperspective_error_is_second_order_random(data):
+    """The para-perspective image of a point at depth Z̄ (1 + e) on the pinhole ray of pixel x
+    misses x by O(e^2): error / e^2 stays bounded as e -> 0 (here it is |x - x0| exactly, since
+    z (2 Z̄ - z) / Z̄^2 = 1 - e^2), while the weak perspective error is first order."""
+    pin = data.draw(cameras("Pinhole", 32, 24))
+    zbar = pin.t[2] * data.draw(st.floats(0.8, 1.25))
+    para = ck.ParaPerspective.from_pinhole(pin, zbar)
+    weak = ck.AffineCamera.from_pinhole(pin, zbar)
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**31)))
+    uv = _pixels(rng, 8)
+    dist = np.linalg.norm(uv - [pin.cx, pin.cy], axis=1)
+    for sign in (1.0, -1.0):
+        ratios_p, ratios_w = [], []
+        for e in (0.2, 0.1, 0.05, 0.025, 0.0125):
+            X = pin.back_project(uv, zbar * (1 + sign * e))
+            err_p = np.linalg.norm(para.project(X).uv - uv, axis=1)
+            err_w = np.linalg.norm(weak.project(X).uv - uv, axis=1)
+            ratios_p.append(err_p / e**2)
+            ratios_w.append(err_w / e**2)
+        ratios_p, ratios_w = np.array(ratios_p), np.array(ratios_w)
+        # bounded, in fact constant: the second-order coefficient |x - x0|
+        np.testing.assert_allclose(ratios_p, np.broadcast_to(dist, ratios_p.shape),
+                                   rtol=1e-6, atol=1e-6)
+        assert (ratios_p[-1] <= ratios_p[0] * (1 + 1e-6) + 1e-6).all()
+        # the weak perspective error / e^2 grows like 1 / e (16x over these steps)
+        far = dist > 1.0
+        np.testing.assert_allclose(ratios_w[-1][far] / ratios_w[0][far], 16.0, rtol=1e-6)
+
+
+@st.composite
+def raw_affine(draw):
+    """A raw affine matrix ``p34 [[K2 r1, K2 r2 | t], [0, 0, 0, 1]]`` (any rank-2 2x3 block is
+    K2 R2 with K2 upper triangular with positive diagonal), with its known K2 and R2."""
+    R = draw(rotations())
+    a11, a22 = draw(st.floats(0.2, 50.0)), draw(st.floats(0.2, 50.0))
+    a12 = draw(st.floats(-2.0, 2.0)) * max(a11, a22)
+    K2 = np.array([[a11, a12], [0.0, a22]])
+    t = np.array(draw(st.lists(st.floats(-100, 100), min_size=2, max_size=2)))
+    p34 = draw(st.sampled_from([-1.0, 1.0])) * draw(st.floats(0.01, 100.0))
+    P = np.zeros((3, 4))
+    P[:2, :3] = K2 @ R[:2]
+    P[:2, 3] = t
+    P[2, 3] = 1.0
+    return p34 * P, K2, R
+
+
+@given(raw_affine(), st.integers(0, 2**31))
+def test_affine_keeps_parallel_lines_parallel_random(PKR, seed):
+    """An affine camera maps parallel world lines to parallel image lines (H&Z 6.3.4); more,
+    equal parallel segments to equal image vectors M d."""
+    P, _, _ = PKR
+    cam = ck.AffineCamera(P)
+    rng = np.random.default_rng(seed)
+    d = rng.normal(size=3)
+    a, b, c = rng.uniform(-5, 5, (3, 3))
+    la, lb = rng.uniform(0.5, 3.0, 2)
+    ia = cam.project(np.array([a, a + la * d, a + 2 * la * d])).uv
+    ib = cam.project(np.array([b, b + lb * d])).uv
+    ic = cam.project(np.array([c, c + la * d])).uv
+    da, db = ia[1] - ia[0], ib[1] - ib[0]
+    scale = np.linalg.norm(da) * np.linalg.norm(db)
+    assert abs(da[0] * db[1] - da[1] * db[0]) <= 1e-9 * scale + 1e-12
+    # a line stays a line, and equal segments of parallel lines image to equal vectors
+    np.testing.assert_allclose(ia[2] - ia[1], da, rtol=1e-9, atol=1e-9 * np.abs(ia).max())
+    np.testing.assert_allclose(ic[1] - ic[0], da, rtol=1e-9, atol=1e-9 * np.abs(ia).max())
+    np.testing.assert_allclose(da, la * (P[:2, :3] @ d) / P[2, 3], rtol=1e-9,
+                               atol=1e-9 * np.abs(ia).max())
+
+
+@given(raw_affine(), st.floats(-5, 5))
+def test_raw_affine_decomposition_round_trip_random(PKR, offset):
+    """AffineCamera(P) of a raw matrix: the Gram-Schmidt decomposition M2x3 = K2 [r1; r2]
+    recovers the K2 and rows of R that built P (the decomposition is unique), and reproduces
+    P up to its scale; depth is the signed distance along r1 x r2 plus depth_offset."""
+    P, K2_true, R_true = PKR
+    cam = ck.AffineCamera(P, depth_offset=offset)
+    K2, R, t2 = cam.decompose()
+    assert K2[1, 0] == 0 and K2[0, 0] > 0 and K2[1, 1] > 0
+    np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+    assert np.linalg.det(R) == pytest.approx(1.0)
+    np.testing.assert_allclose(K2, K2_true, rtol=1e-9, atol=1e-9 * np.abs(K2_true).max())
+    np.testing.assert_allclose(R[:2], R_true[:2], atol=1e-9)
+    np.testing.assert_allclose(R[2], R_true[2], atol=1e-9)      # r1 x r2
+    Pn = P / P[2, 3]
+    np.testing.assert_allclose(K2 @ R[:2], Pn[:2, :3], rtol=1e-12, atol=1e-12 * np.abs(Pn).max())
+    np.testing.assert_allclose(K2 @ t2, Pn[:2, 3], rtol=1e-12, atol=1e-12 * np.abs(Pn).max())
+    np.testing.assert_allclose(cam.matrix(), Pn, rtol=1e-12, atol=1e-12 * np.abs(Pn).max())
+    np.testing.assert_allclose(cam.K2, K2, rtol=1e-12, atol=1e-12 * np.abs(K2).max())
+    np.testing.assert_allclose(cam.R, R, atol=1e-12)
+    X = np.random.default_rng(0).uniform(-3, 3, (10, 3))
+    pr = cam.project(X)
+    np.testing.assert_allclose(pr.uv, homog(X) @ Pn[:2].T, rtol=1e-12, atol=1e-9 * np.abs(Pn).max())
+    n = np.cross(Pn[0, :3], Pn[1, :3])
+    np.testing.assert_allclose(pr.depth, X @ (n / np.linalg.norm(n)) + offset, atol=1e-9)
+    assert pr.valid.all()
+
+
+@given(data=st.data())
+def test_pushbroom_images_lines_as_hyperbolas_random(data):
+    """On the line X(s) = A + s D, u = P1.X(s) is linear in s and v = P2.X(s) / P3.X(s) a
+    ratio of linear functions: eliminating s gives the hyperbola
+    c3 u v + (c1 b1 - c3 a1) v - b2 u + (b2 a1 - a2 b1) = 0 with (a_i, b_i) = (P^i A, P^i D)."""
+    cam = data.draw(cameras("LinearPushbroom", 32, 24))
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**31)))
+    A = rng.uniform(-0.5, 0.5, 3)
+    D = rng.normal(size=3)
+    D /= np.linalg.norm(D)
+    s = np.linspace(-0.8, 0.8, 11)
+    X = A + s[:, None] * D
+    pr = cam.project(X)
+    assume(pr.valid.sum() >= 6)
+    u, v = pr.uv[pr.valid, 0], pr.uv[pr.valid, 1]
+    P = cam.matrix()
+    (a1, a2, a3), (b1, b2, b3) = P @ np.append(A, 1), P[:, :3] @ D
+    terms = np.array([b3 * u * v, (a3 * b1 - b3 * a1) * v, -b2 * u,
+                      np.full_like(u, b2 * a1 - a2 * b1)])
+    assert (np.abs(terms.sum(axis=0)) <= 1e-9 * np.abs(terms).sum(axis=0) + 1e-300).all()
+    # and, from the image points alone, one relation a u v + b u + c v + d = 0 fits them all
+    F = np.column_stack([u * v, u, v, np.ones_like(u)])
+    sv = np.linalg.svd(F / np.abs(F).max(axis=0), compute_uv=False)
+    assert sv[-1] <= 1e-8 * sv[0]
 
 
 # --- inverses ---------------------------------------------------------------------------

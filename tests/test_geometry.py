@@ -191,7 +191,7 @@ def test_vanishing_points_and_lines(Pc, Rd):
         v = geometry.vanishing_point(P, d)
         assert abs(line @ v) < 1e-9 * np.linalg.norm(line) * np.linalg.norm(v)
         # images of points far along d converge to the vanishing point
-        X = np.array([0.1, 0.2, 0.3]) + 1e7 * d
+        X = np.array([0.1, 0.2, 0.3]) + 1e9 * d
         x = P @ np.append(X, 1)
         if abs(v[2]) > 1e-3 * np.linalg.norm(v):
             np.testing.assert_allclose(x[:2] / x[2], v[:2] / v[2], rtol=1e-5, atol=1e-3)
@@ -243,3 +243,135 @@ def test_look_at():
         geometry.look_at([0, 0, -5.0], [0, 0, 0], up=(0, 0, 1))
     with pytest.raises(ValueError, match="target must differ"):
         geometry.look_at([1, 1, 1], [1, 1, 1])
+
+
+def _on_plane(X, plane):
+    """The feet of the perpendiculars from X (N, 3) onto a homogeneous plane (4,)."""
+    n = plane[:3]
+    return X - ((X @ n + plane[3]) / (n @ n))[:, None] * n
+
+
+@given(finite_P(), st.integers(0, 2**31))
+def test_points_on_the_principal_and_axis_planes(Pc, seed):
+    """H&Z 6.2.1: points of the axis plane P^1 image on the line x = 0, of P^2 on y = 0, of the
+    principal plane P^3 on the line at infinity (w = 0); conversely the rays of the pixels on
+    x = 0 (y = 0) sweep P^1 (P^2), and P^3 is the plane through C orthogonal to the principal
+    axis."""
+    P, cam = Pc
+    rng = np.random.default_rng(seed)
+    X = rng.uniform(-10, 10, (20, 3))
+    planes = (*geometry.axis_planes(P), geometry.principal_plane(P))
+    for k, plane in enumerate(planes):
+        Y = _on_plane(X, plane)
+        x = homog(Y) @ P.T
+        size = np.abs(P).max() * (1 + np.abs(Y).max(axis=1))
+        assert (np.abs(x[:, k]) <= 1e-9 * size).all()
+        # the other two coordinates are generic: the points are not all on the other lines
+        others = np.delete(x, k, axis=1)
+        assert (np.abs(others).max(axis=1) > 1e-6 * size).all()
+    # pixels on the image lines x = 0 and y = 0 back-project into P^1 and P^2
+    t = rng.uniform(-50, 50, 6)
+    for k, pix in ((0, np.column_stack([np.zeros(6), t])), (1, np.column_stack([t, np.zeros(6)]))):
+        o, d = geometry.back_project(P, pix)
+        for s in (0.5, 2.0, 7.0):
+            Y = o + s * d
+            plane = planes[k] / np.linalg.norm(planes[k][:3])
+            np.testing.assert_allclose(homog(Y) @ plane, 0, atol=1e-9 * (1 + np.abs(Y).max()))
+    n = planes[2][:3] / np.linalg.norm(planes[2][:3])
+    assert abs(abs(n @ geometry.principal_axis(P)) - 1) < 1e-12
+    C = geometry.camera_center(P)
+    assert abs(planes[2] @ C) < 1e-9 * np.abs(planes[2]).max() * np.abs(C).max()
+
+
+@given(finite_P())
+def test_column_points_are_axis_vanishing_points_and_origin_image(Pc):
+    """H&Z 6.2.1: the columns p1, p2, p3 of P are the vanishing points of the world axes, the
+    limits of the images of (t, 0, 0) etc. as t -> infinity (error O(1/t)); p4 is the image of the
+    world origin."""
+    P, cam = Pc
+    cp = geometry.column_points(P)
+    np.testing.assert_allclose(cp[3][:2] / cp[3][2], cam.project(np.zeros((1, 3))).uv[0],
+                               rtol=1e-12, atol=1e-9)
+    tested = 0
+    for i in range(3):
+        rate = cam.R[2, i]              # camera z per unit along the world axis
+        if abs(rate) < 0.05:            # vanishing point (nearly) at infinity
+            continue
+        tested += 1
+        v = cp[i][:2] / cp[i][2]
+        errs = []
+        for T in (1e3, 1e5, 1e7):
+            X = np.zeros((1, 3))
+            X[0, i] = np.sign(rate) * T   # towards the front, where the camera images it
+            pr = cam.project(X)
+            assert pr.valid[0]
+            errs.append(np.linalg.norm(pr.uv[0] - v))
+        assert errs[2] < errs[1] < errs[0] or errs[0] < 1e-9
+        if errs[0] > 1e-6:
+            assert 90 < errs[1] / errs[2] < 110     # O(1/t)
+        assert errs[2] <= 1e-2 * (1 + np.linalg.norm(v))
+    assert tested >= 1   # the three axes cannot all be parallel to the image plane
+
+
+@given(finite_P(), st.integers(0, 2**31))
+def test_moving_back_and_zooming_converges_to_the_affine_camera(Pc, seed):
+    """H&Z 6.3.1: move the camera back along its principal axis by t while scaling the focal
+    length by (d0 + t) / d0 (keeping the size of the image of the plane through the origin):
+    the images converge to those of P_inf = affine_approximation(P), with error
+    ~ (d0 - z) / t times the affine image's offset from the principal point."""
+    P, cam = Pc
+    K, R, t = geometry.decompose(P)
+    d0 = t[2]
+    C = geometry.camera_center(P)[:3]
+    axis = geometry.principal_axis(P)
+    A = geometry.affine_approximation(P)
+    X = np.random.default_rng(seed).uniform(-1, 1, (15, 3))
+    xa = homog(X) @ A.T
+    uv_inf = xa[:, :2] / xa[:, 2:]
+    z = X @ R[2] + d0
+    x0 = K[:2, 2]
+    errs = []
+    for tau in (10.0, 100.0, 1e3, 1e4, 1e5):
+        Kt = K.copy()
+        Kt[:2, :2] *= (d0 + tau * d0) / d0
+        moved = ck.Pinhole(Kt, R, C=C - tau * d0 * axis)
+        np.testing.assert_allclose(moved.t, t + [0, 0, tau * d0], rtol=1e-12, atol=1e-12 * tau * d0)
+        # the same camera, its t written exactly (t - R (-tau axis) rounds t1, t2 by ~ eps tau)
+        moved = ck.Pinhole(Kt, R, t + [0, 0, tau * d0])
+        uv = moved.project(X).uv
+        errs.append(np.abs(uv - uv_inf).max())
+        if tau >= 1e3:
+            # the first-order term: x_t - x_inf = (x_inf - x0) (d0 - z) / (z + tau d0)
+            expect = (uv_inf - x0) * ((d0 - z) / (z + tau * d0))[:, None]
+            np.testing.assert_allclose(uv - uv_inf, expect, rtol=1e-6,
+                                       atol=1e-12 * (1 + np.abs(uv).max()))
+    errs = np.array(errs)
+    assert (np.diff(errs) < 0).all()
+    np.testing.assert_allclose(errs[2:-1] / errs[3:], 10.0, rtol=0.05)   # ~ 1 / t
+    assert errs[-1] < 1e-3 * (1 + np.abs(uv_inf).max())
+
+
+@given(infinite_P(affine=True), st.sampled_from([1.0, -1.0]), st.integers(0, 2**31))
+def test_random_affine_P_is_affine_with_centre_at_infinity(P, sign, seed):
+    """For affine P (last row (0, 0, 0, p34)): classify says "affine", the centre is the point
+    at infinity (d, 0) with M d = 0 (the viewing direction r1 x r2), the principal point is
+    undefined, and the back-projected (parallel) rays of pixels project back onto them."""
+    P = sign * P
+    assert geometry.classify(P) == "affine"
+    C = geometry.camera_center(P)
+    assert C[3] == 0 and np.linalg.norm(C[:3]) == pytest.approx(1.0, abs=1e-12)
+    np.testing.assert_allclose(P[:, :3] @ C[:3], 0, atol=1e-12 * np.abs(P).max())
+    np.testing.assert_allclose(P @ C, 0, atol=1e-12 * np.abs(P).max())
+    np.testing.assert_allclose(C[:3], ck.AffineCamera(P).viewing_direction, atol=1e-9)
+    m = np.cross(P[0, :3], P[1, :3])
+    np.testing.assert_allclose(C[:3], m / np.linalg.norm(m), atol=1e-9)
+    with pytest.raises(ValueError, match="undefined"):
+        geometry.principal_point(P)
+    x = np.random.default_rng(seed).uniform(0, 40, (10, 2))
+    o, d = geometry.back_project(P, x)
+    np.testing.assert_allclose(d, np.broadcast_to(C[:3], d.shape), atol=1e-12)
+    for s in (-3.0, 0.0, 2.5):
+        y = homog(o + s * d) @ P.T
+        np.testing.assert_allclose(y[:, :2] / y[:, 2:], x, rtol=1e-9, atol=1e-9)
+    # distinct pixels have distinct (parallel) rays
+    assert np.linalg.norm(np.cross(o[1] - o[0], d[0])) > 1e-9

@@ -72,6 +72,27 @@ class AffineCamera(Camera):
         return obj
 
     @classmethod
+    def from_matrix(cls, P: Any, *, depth_offset: float = 0.0, tol: float = 1e-9) -> "AffineCamera":
+        """The camera of this class with matrix ``P`` (up to scale), by the decomposition
+        ``M2x3 = K2 [r1; r2]`` (:meth:`decompose`). ``AffineCamera.from_matrix(P)`` is
+        ``AffineCamera(P)``; on a subclass, P must belong to that class of the hierarchy within
+        ``tol`` (relative to the largest entry of K2): ``Orthographic`` needs K2 = I,
+        ``ScaledOrthographic`` K2 = k I, ``WeakPerspective`` K2 diagonal (ValueError naming the
+        class P does belong to otherwise). The image offset goes into t (x0 = 0), t3 is
+        ``depth_offset``."""
+        cam = AffineCamera(P, depth_offset=depth_offset)
+        if cls is AffineCamera:
+            return cam
+        tol = _checks.real_scalar(tol, "tol", nonnegative=True)
+        got = cam.affine_class(tol)
+        if _HIERARCHY.index(got) > _HIERARCHY.index(cls._affine_class):
+            def a(c: str) -> str:
+                return ("an " if c[0] in "ao" else "a ") + c.replace("_", " ")
+            raise ValueError(f"P is {a(got)} camera (K2 = {cam.K2.tolist()}), "
+                             f"not {a(cls._affine_class)} one")
+        return cls._from_decomposition(cam)
+
+    @classmethod
     def from_pinhole(cls, camera: Pinhole, zbar: float) -> "AffineCamera":
         """The zero-order (weak-perspective) approximation of a pinhole camera about depth
         ``zbar``: ``u = (fx x + s y) / zbar + cx``, ``v = fy y / zbar + cy`` (exact on the plane
@@ -159,6 +180,14 @@ class AffineCamera(Camera):
         return f"K2={self.K2.tolist()}, x0={self.x0.tolist()}"
 
 
+_HIERARCHY = ("orthographic", "scaled_orthographic", "weak_perspective", "affine")
+
+
+def _snapped_t(cam: AffineCamera, K2: np.ndarray) -> np.ndarray:
+    """t of the camera whose K2 is snapped to its class's form: the image offset ``K2 t2`` kept."""
+    return np.append(np.linalg.solve(K2, cam.K2 @ cam.t[:2]), cam.t[2])
+
+
 def _decompose_affine(P: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     m1, m2 = P[0, :3], P[1, :3]
     n2 = np.linalg.norm(m2)
@@ -181,8 +210,14 @@ class Orthographic(AffineCamera):
     with ``(x, y, z) = R X + t``; depth ``z``. One world unit is one pixel; ``principal_point``
     adds an image offset."""
 
+    _affine_class = "orthographic"
+
     def __init__(self, R: Any = None, t: Any = None, *, principal_point: Any = (0.0, 0.0)) -> None:
         self._init_pose(np.eye(2), R, t, principal_point)
+
+    @classmethod
+    def _from_decomposition(cls, cam: AffineCamera) -> "Orthographic":
+        return cls(cam.R, _snapped_t(cam, np.eye(2)))
 
 
 class ScaledOrthographic(AffineCamera):
@@ -193,6 +228,13 @@ class ScaledOrthographic(AffineCamera):
                  principal_point: Any = (0.0, 0.0)) -> None:
         k = _checks.real_scalar(k, "k", positive=True)
         self._init_pose(np.diag([k, k]), R, t, principal_point)
+
+    _affine_class = "scaled_orthographic"
+
+    @classmethod
+    def _from_decomposition(cls, cam: AffineCamera) -> "ScaledOrthographic":
+        k = 0.5 * (cam.K2[0, 0] + cam.K2[1, 1])
+        return cls(cam.R, _snapped_t(cam, np.diag([k, k])), k)
 
     @property
     def k(self) -> float:
@@ -208,6 +250,13 @@ class WeakPerspective(AffineCamera):
         ax = _checks.real_scalar(alpha_x, "alpha_x", positive=True)
         ay = _checks.real_scalar(alpha_y, "alpha_y", positive=True)
         self._init_pose(np.diag([ax, ay]), R, t, principal_point)
+
+    _affine_class = "weak_perspective"
+
+    @classmethod
+    def _from_decomposition(cls, cam: AffineCamera) -> "WeakPerspective":
+        K2 = np.diag(np.diag(cam.K2))
+        return cls(cam.R, _snapped_t(cam, K2), K2[0, 0], K2[1, 1])
 
     @property
     def alpha_x(self) -> float:

@@ -85,7 +85,12 @@ class LinearPushbroom(Camera):
 
     def sensor_center(self, u: Any) -> np.ndarray:
         """Sensor centre ``C(u)`` at columns u (N,): (N, 3), ``P C(u) = (u, 0, 0)``."""
-        u = np.atleast_1d(np.asarray(u, dtype=np.float64))
+        u = np.atleast_1d(_checks._numeric(u, "u", "a real number or an array of shape (N,)")
+                          .astype(np.float64))
+        if u.ndim != 1:
+            raise ValueError(f"u must be a scalar or have shape (N,), got shape {np.shape(u)}")
+        if not np.all(np.isfinite(u)):
+            raise ValueError("u must be finite")
         b = np.column_stack([u - self.P[0, 3], -np.full_like(u, self.P[1, 3]),
                              -np.full_like(u, self.P[2, 3])])
         return np.linalg.solve(self.P[:, :3], b.T).T
