@@ -17,8 +17,9 @@ from .results import PointBuffers, Projection
 
 #: Largest number of points one launch takes (the key's index word and Warp's launch size).
 MAX_CHUNK = 2**31 - 1
-#: Largest cloud ``prepare_points`` takes (its sort runs over twice as many slots).
-MAX_PREPARED = 2**30
+#: Largest cloud ``prepare_points`` takes: its sort runs over twice as many slots, which one
+#: Warp array (at most 2**31 - 1 elements) must hold.
+MAX_PREPARED = 2**30 - 1
 #: Points of the sample whose coordinate percentiles set the Morton grid of ``prepare_points``.
 GRID_SAMPLE = 65536
 #: Points each thread of a one-camera k = 1 render takes in a row, by device kind and input: a run
@@ -94,7 +95,7 @@ class DevicePoints:
         dev = _arrays.resolve_device(device, points)
         n = _arrays.n_rows(pts)
         if n > MAX_PREPARED:
-            raise ValueError(f"points: prepare_points takes at most 2**30 points, got {n}: "
+            raise ValueError(f"points: prepare_points takes at most 2**30 - 1 points, got {n}: "
                              "render larger clouds from arrays with chunk_size")
         t = time.perf_counter()
         arr = _arrays.rows(pts, 0, n, dev)
@@ -168,7 +169,8 @@ def prepare_points(points: Any, *, dim: int = 3, device: str | None = None) -> D
 
     Args:
         points: (N, 3) float32/float64 world points ((N, 2) with ``dim=2`` for the line
-            camera), N <= 2**30: numpy, Warp array or DLPack tensor.
+            camera), N <= 2**30 - 1: numpy, Warp array or DLPack tensor (float16 is converted
+            exactly to float32).
         dim: 3, or 2 for line-camera clouds.
         device: Warp device; default the input's device, else "cpu".
 
@@ -217,9 +219,10 @@ def project_points(points: Any, camera: Any, *, near: float | None = None,
     device. The numpy twin is ``camera.project``.
 
     Args:
-        points: (N, 3) float32/float64 world points ((N, 2) for the line camera): a numpy array,
-            a Warp array, or a DLPack tensor such as a torch tensor (shared, not copied, when it
-            is on ``device``), or a ``DevicePoints`` (results in the original order).
+        points: (N, 3) float16/float32/float64 world points ((N, 2) for the line camera),
+            N <= 2**31 - 1: a numpy array, a Warp array, or a DLPack tensor such as a torch
+            tensor (shared, not copied, when it is on ``device``; float16 ones are converted
+            exactly to a float32 copy), or a ``DevicePoints`` (results in the original order).
         camera: a camera model or a sequence of cameras of one model.
         near, far: optional inclusive depth range for ``valid``.
         device: Warp device ("cpu", "cuda:0"); default: the input's device, else "cpu".
@@ -229,6 +232,12 @@ def project_points(points: Any, camera: Any, *, near: float | None = None,
         ``Projection``: uv float64 (N, 2) (line camera (N,)), depth float64 (N,) in the model's
         depth, valid bool (N,); a leading M for a batch. uv is NaN where the model does not
         image the point.
+
+    Raises:
+        ValueError: with ``as_numpy=False``, for a batch whose (M, N, 2) uv array would have a
+            leading stride of 2**31 bytes or more (N >= 2**27; line camera N >= 2**28), which
+            Warp cannot index (its strides are int32): pass ``as_numpy=True`` (each camera is
+            then projected on its own into the numpy result) or one camera per call.
     """
     cams, batched = _render_args.cameras_arg(camera)
     lo, hi = _checks.near_far(near, far)
@@ -236,15 +245,78 @@ def project_points(points: Any, camera: Any, *, near: float | None = None,
     dim = cams[0].world_dim
     pts, order, dev = _points_arg(points, dim, device, cams[0])
     wp = _arrays.warp()
-    kc, kp = _kernels()
     n, m = _arrays.n_rows(pts), len(cams)
     if n > 2**31 - 1:
         raise ValueError(f"points: at most 2**31 - 1 points per call to project_points, got {n}")
     line = cams[0].image_dim == 1
-    uv = wp.empty((m, n, 1 if line else 2), dtype=wp.float64, device=dev)
-    depth = wp.empty((m, n), dtype=wp.float64, device=dev)
-    valid = wp.empty((m, n), dtype=wp.bool, device=dev)
-    cam_arr = _camera_array(cams, dev)
+    c = 1 if line else 2
+    uv_shape = (n,) if line else (n, 2)
+    lead = (m,) if batched else ()
+    if not _per_camera(m, n, c):
+        uv = wp.empty((m, n, c), dtype=wp.float64, device=dev)
+        depth = wp.empty((m, n), dtype=wp.float64, device=dev)
+        valid = wp.empty((m, n), dtype=wp.bool, device=dev)
+        _project(pts, order, cams[0].kind, _camera_array(cams, dev), m, lo, hi, uv, depth, valid,
+                 dev)
+        return Projection(uv=_arrays.finish(uv, lead + uv_shape, as_numpy),
+                          depth=_arrays.finish(depth, lead + (n,), as_numpy),
+                          valid=_arrays.finish(valid, lead + (n,), as_numpy))
+    # The batch's (M, N, c) outputs would have a leading stride Warp cannot hold: one launch per
+    # camera into (N, c) arrays, handed to the kernel as a batch of one (leading stride 0).
+    if batched and not as_numpy:
+        raise ValueError(
+            f"project_points: {m} cameras x {n} points give Warp outputs of shape "
+            f"{(m,) + uv_shape} with a leading stride of {n * c * 8} bytes, and Warp cannot index "
+            "2**31 bytes or more (its strides are int32): pass as_numpy=True, or one camera per "
+            "call (not in a list)")
+    if not as_numpy:  # one camera: (N, c) Warp arrays
+        uv = wp.empty((n, c), dtype=wp.float64, device=dev)
+        depth = wp.empty(n, dtype=wp.float64, device=dev)
+        valid = wp.empty(n, dtype=wp.bool, device=dev)
+        _project(pts, order, cams[0].kind, _camera_array(cams, dev), 1, lo, hi,
+                 _arrays.leading_one(uv), _arrays.leading_one(depth), _arrays.leading_one(valid),
+                 dev)
+        return Projection(uv=_arrays.finish(uv, uv_shape, False),
+                          depth=_arrays.finish(depth, (n,), False),
+                          valid=_arrays.finish(valid, (n,), False))
+    if isinstance(pts, np.ndarray):  # uploaded once for all the cameras (shared on the CPU)
+        pts = _arrays.rows(pts, 0, n, dev)
+    host = [np.empty((m, n, c)), np.empty((m, n)), np.empty((m, n), dtype=np.bool_)]
+    dtypes = (wp.float64, wp.float64, wp.bool)
+    on_cpu = dev.startswith("cpu")
+    work = None if on_cpu else [wp.empty(h.shape[1:], dtype=t, device=dev)
+                                for h, t in zip(host, dtypes)]
+    for ci, cam in enumerate(cams):
+        # on the CPU the kernel writes into the numpy result; on a GPU into one camera's buffers,
+        # copied out before the next camera
+        views = [wp.array(h[ci], dtype=t, device="cpu", copy=False) for h, t in zip(host, dtypes)]
+        outs = views if on_cpu else work
+        _project(pts, order, cam.kind, _camera_array([cam], dev), 1, lo, hi,
+                 *[_arrays.leading_one(o) for o in outs], dev)
+        if not on_cpu:
+            for v, o in zip(views, outs):
+                wp.copy(v, o)
+    wp.synchronize_device(dev)
+    uv, depth, valid = host
+    res = [uv.reshape(lead + uv_shape), depth.reshape(lead + (n,)), valid.reshape(lead + (n,))]
+    for r in res:
+        r.setflags(write=False)
+    return Projection(*res)
+
+
+def _per_camera(m: int, n: int, c: int) -> bool:
+    """Whether project_points launches camera by camera: the batch's (m, n, c) float64 uv, its
+    widest output (depth (m, n) float64, valid (m, n) bool), has a stride Warp cannot hold."""
+    return not _arrays.fits((m, n, c), 8)
+
+
+def _project(pts, order, kind: str, cam_arr, m: int, lo: float, hi: float, uv, depth, valid,
+             dev: str) -> None:
+    """The projection kernel over (m cameras of ``cam_arr``, all points), chunked to Warp's launch
+    size and split over the CPU's threads, into uv (m, N, c), depth and valid (m, N)."""
+    wp = _arrays.warp()
+    _, kp = _kernels()
+    n = _arrays.n_rows(pts)
     chunk = max(1, MAX_CHUNK // m)
     for start in range(0, n, chunk):
         stop = min(n, start + chunk)
@@ -252,14 +324,10 @@ def project_points(points: Any, camera: Any, *, near: float | None = None,
         for a, b in _cpu.ranges(stop - start, dev, min_work=max(1, _cpu.MIN_WORK // m)):
             arr = _arrays.rows(pts, start + a, start + b, dev)
             perm = order[start + a:start + b] if order is not None else _no_order(dev)
-            tasks.append(partial(wp.launch, kp.PROJECT[cams[0].kind, arr.dtype], dim=(m, b - a),
+            tasks.append(partial(wp.launch, kp.PROJECT[kind, arr.dtype], dim=(m, b - a),
                                  inputs=[arr, perm, cam_arr, lo, hi, start + a, uv, depth, valid],
                                  device=dev))
         _cpu.run(tasks, [kp], dev)
-    lead = (m,) if batched else ()
-    return Projection(uv=_arrays.finish(uv, lead + ((n,) if line else (n, 2)), as_numpy),
-                      depth=_arrays.finish(depth, lead + (n,), as_numpy),
-                      valid=_arrays.finish(valid, lead + (n,), as_numpy))
 
 
 def render_points(points: Any, camera: Any, width: int, height: int | None, *,
@@ -274,9 +342,12 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
     identical to a single pass. Semantics as ``reference.render_points``.
 
     Args:
-        points: (N, 3) float32/float64 world points ((N, 2) for the line camera): numpy, Warp
-            array or DLPack tensor (torch); non-finite points are skipped. A ``DevicePoints``
-            from :func:`prepare_points` gives the same buffers, faster on large clouds.
+        points: (N, 3) float16/float32/float64 world points ((N, 2) for the line camera):
+            numpy, Warp array or DLPack tensor (torch; float16 ones are converted exactly to a
+            float32 copy); non-finite points are skipped. N is unbounded for numpy arrays and
+            for DLPack tensors that slice (torch, JAX, CuPy: shared a chunk at a time); a Warp
+            array holds at most 2**31 - 1 rows. A ``DevicePoints`` from :func:`prepare_points`
+            gives the same buffers, faster on large clouds.
         camera: a camera model, or a sequence of M cameras of one model (one launch over (M, N),
             the points read once per chunk, never copied per camera).
         width, height: image size in pixels (line camera: ``height`` None or 1).
@@ -291,9 +362,17 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
     Returns:
         ``PointBuffers``: depth float32 ``+inf`` empty, index int64 (global point index) ``-1``
         empty, shape ``([M,] H, W[, k])`` (line camera ``([M,] W[, k])``).
+
+    Raises:
+        ValueError: with ``as_numpy=False``, for a shape whose int64 index array would have a
+            stride of 2**31 bytes or more (a batch of M >= 2 with H * W * k >= 2**28), which
+            Warp cannot index (its strides are int32); checked before any work. Pass
+            ``as_numpy=True`` or fewer cameras per call.
     """
     args = _render_args.render_args(camera, width, height, radius=radius, k=k, near=near, far=far)
     as_numpy = _checks.flag(as_numpy, "as_numpy")
+    if not as_numpy:  # before any work: the int64 index buffer is the widest
+        _arrays.check_output(args.shape(), 8, "render_points")
     dim = args.cameras[0].world_dim
     pts, order, dev = _points_arg(points, dim, device, args.cameras[0])
     n, m = _arrays.n_rows(pts), len(args.cameras)
@@ -360,5 +439,5 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
                   device=dev)
         depth, index, tmp = od, oi, (cd, ci, depth, index)
     shape = args.shape()
-    return PointBuffers(depth=_arrays.finish(depth, shape, as_numpy),
-                        index=_arrays.finish(index, shape, as_numpy))
+    return PointBuffers(depth=_arrays.finish(depth, shape, as_numpy, "render_points"),
+                        index=_arrays.finish(index, shape, as_numpy, "render_points"))

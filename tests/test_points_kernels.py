@@ -311,6 +311,13 @@ def test_dlpack_tensors_are_shared(device):
         if device == "cpu" or torch.cuda.is_available():
             t = torch.from_numpy(X).to("cuda" if device.startswith("cuda") else "cpu")
             np.testing.assert_array_equal(ck.render_points(t, cam, 16, 12, k=2).index, want)
+            tv = _arrays.points_input(t, 3)
+            assert tv.ptr == t.data_ptr() and str(tv.device) == device  # zero-copy
+            # a half tensor: converted exactly, the float16 values' buffers
+            half = X.astype(np.float16)
+            want16 = ck.render_points(half.astype(np.float32), cam, 16, 12, device=device, k=2).index
+            th = torch.from_numpy(half).to(t.device)
+            np.testing.assert_array_equal(ck.render_points(th, cam, 16, 12, k=2).index, want16)
 
 
 @pytest.mark.parametrize("device", DEVICES)
@@ -501,3 +508,271 @@ def test_api_bad_arguments(bad, exc, match):
         with pytest.raises(exc, match=match):
             ck.project_points(bad.get("points", np.zeros((4, 3))), ck.Pinhole.from_intrinsics(f=1),
                               as_numpy=bad.get("as_numpy", True))
+
+
+# Warp keeps shapes and byte strides as int32 (warp/native/array.h): what camkernels hands to a
+# kernel or returns must fit, whatever the cloud and batch sizes.
+
+
+def _zero_stride(row, n, device):
+    """An (n, len(row)) float64 Warp array repeating one row (row stride 0: no memory)."""
+    base = wp.array(np.asarray([row], np.float64), dtype=wp.float64, device=device)
+    pts = wp.array(ptr=base.ptr, dtype=wp.float64, shape=(n, len(row)), strides=(0, 8), device=device)
+    pts._ref = base
+    return pts
+
+
+def test_int32_stride_rule():
+    assert _arrays.fits((2, 2**27 - 1, 2), 8) and not _arrays.fits((2, 2**27, 2), 8)
+    assert _arrays.fits((2**31 - 1,), 8) and not _arrays.fits((2**31,), 1)
+    assert not ck.points._per_camera(2, 2**27 - 1, 2) and ck.points._per_camera(2, 2**27, 2)
+    assert not ck.points._per_camera(2, 2**28 - 1, 1) and ck.points._per_camera(2, 2**28, 1)
+    assert ck.points._per_camera(1, 2**27, 2)  # (1, N, 2): its leading stride too
+    with pytest.raises(ValueError, match=r"strides .*2\*\*31 bytes.*as_numpy=True"):
+        _arrays.check_output((2, 2**14, 2**14), 8, "render_points")
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_project_points_batch_beyond_int32_strides(device):
+    """Two cameras, N = 2^27 + 8 points (a zero-stride cloud): the batch's (2, N, 2) float64 uv
+    would have a leading stride of 2^31 + 128 bytes. numpy results come camera by camera and equal
+    camera.project at every row; Warp results refuse the batch before any work."""
+    n = 2**27 + 8
+    row = np.array([[0.1, -0.2, 2.0]], np.float32)
+    X = np.lib.stride_tricks.as_strided(row, shape=(n, 3), strides=(0, 4))
+    c1 = ck.Pinhole.from_intrinsics(f=10, cx=8, cy=6)
+    c2 = ck.Pinhole.from_intrinsics(f=20, cx=4, cy=3, t=[0.5, 0, 1])
+    pr = ck.project_points(X, [c1, c2], device=device, near=0.0, far=5.0)
+    assert pr.uv.shape == (2, n, 2) and pr.depth.shape == (2, n) and pr.valid.shape == (2, n)
+    for i, cam in enumerate((c1, c2)):
+        want = cam.project(row, near=0.0, far=5.0)
+        assert want.valid[0]
+        for r in (0, 1, 2**26, n - 2, n - 1):
+            assert pr.uv[i, r].tolist() == want.uv[0].tolist(), (i, r)
+            assert pr.depth[i, r] == want.depth[0] and pr.valid[i, r], (i, r)
+        assert (pr.uv[i] == want.uv[0]).all() and (pr.depth[i] == want.depth[0]).all()
+        assert pr.valid[i].all()
+    assert pr.uv[0, 0, 0] != pr.uv[1, 0, 0]
+    del pr
+    pts = _zero_stride([0.1, -0.2, 2.0], n, device)  # no copy: a Warp array of N rows
+    with pytest.raises(ValueError, match=r"2 cameras x 134217736 points.*as_numpy=True"):
+        ck.project_points(pts, [c1, c2], as_numpy=False)
+    with pytest.raises(ValueError, match="as_numpy=True"):
+        ck.project_points(pts, [c2], as_numpy=False)  # (1, N, 2) too: the camera alone instead
+    # (the camera alone gives (N, 2) Warp arrays through the same per-camera launch:
+    # test_per_camera_projection_and_warp_output_checks)
+
+
+@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("model", ["Pinhole", "LinearPushbroom", "LineCamera"])
+def test_per_camera_projection_and_warp_output_checks(model, device, monkeypatch):
+    """With Warp's stride limit lowered to 4 KiB, project_points takes the per-camera path (numpy
+    results, arrays and prepared clouds, several CPU ranges) and gives the batch's results bit for
+    bit; Warp results that would exceed the limit raise ValueError, in project_points and
+    render_points, before any work."""
+    cam = ck.scenes.default_cameras(32, 24)[model]
+    other = ck.scenes.default_cameras(40, 30)[model]
+    dim = cam.world_dim
+    X = ck.scenes.default_points_2d(70000) if dim == 2 else ck.scenes.default_points(70000)
+    X = adversarial(np.random.default_rng(12), 70000, 3.0, dim) * 0.5 + X
+    cams = [cam, other, cam]
+    want = ck.project_points(X, cams, device=device, near=0.5, far=4.0)
+    h = None if dim == 2 else 24
+    want_r = ck.render_points(X, [cam, other], 32, h, device=device, k=2)
+    dp = ck.prepare_points(X, dim=dim, device=device)
+    monkeypatch.setattr(_arrays, "MAX_STRIDE", 4096)
+    monkeypatch.setenv("CAMKERNELS_CPU_THREADS", "3")
+    assert ck.points._per_camera(3, len(X), 2) and ck.points._per_camera(1, len(X), 1)
+    for pts in (X, dp):
+        got = ck.project_points(pts, cams, device=None if pts is dp else device, near=0.5, far=4.0)
+        for f in ("uv", "depth", "valid"):
+            assert getattr(got, f).shape == getattr(want, f).shape
+            assert getattr(got, f).tobytes() == getattr(want, f).tobytes(), f
+            assert not getattr(got, f).flags.writeable
+        with pytest.raises(ValueError, match="project_points: 3 cameras x 70000 points"):
+            ck.project_points(pts, cams, device=None if pts is dp else device, as_numpy=False)
+        one = ck.project_points(pts, other, device=None if pts is dp else device, near=0.5, far=4.0,
+                                as_numpy=False)
+        assert isinstance(one.uv, wp.array) and one.uv.shape == want.uv.shape[1:]
+        assert one.uv.numpy().tobytes() == want.uv[1].tobytes()
+        assert one.depth.numpy().tobytes() == want.depth[1].tobytes()
+        assert one.valid.numpy().tobytes() == want.valid[1].tobytes()
+    # render_points: refused before any work as Warp arrays, right as numpy (the line camera's
+    # (2, 32, 2) index has a leading stride of 512 bytes)
+    monkeypatch.setattr(_arrays, "MAX_STRIDE", 256)
+    with pytest.raises(ValueError, match="render_points: a Warp array of shape"):
+        ck.render_points(X, [cam, other], 32, h, device=device, k=2, as_numpy=False)
+    got_r = ck.render_points(X, [cam, other], 32, h, device=device, k=2)
+    assert got_r.index.tobytes() == want_r.index.tobytes() and got_r.depth.tobytes() == want_r.depth.tobytes()
+
+
+def test_render_points_batch_beyond_int32_strides_raises():
+    """Two cameras at 16384 x 16384: the (2, H, W) int64 index would have a leading stride of
+    2^31 bytes. as_numpy=False raises before allocating anything (the numpy path converts the
+    flat buffers, then reshapes in numpy)."""
+    cam = ck.Orthographic(principal_point=(0.0, 0.0))
+    X = np.array([[0.5, 0.5, 1.0], [5.5, 7.5, 2.0]])
+    with pytest.raises(ValueError, match=r"\(2, 16384, 16384\).*2147483648.*as_numpy=True"):
+        ck.render_points(X, [cam, cam], 16384, 16384, device=DEVICES[0], as_numpy=False)
+    with pytest.raises(ValueError, match=r"\(2, 8192, 8192, 4\)"):
+        ck.render_points(X, [cam, cam], 8192, 8192, k=4, device=DEVICES[0], as_numpy=False)
+    # a batch whose strides fit stays a Warp array
+    out = ck.render_points(X, [cam, cam], 64, 64, device=DEVICES[0], as_numpy=False)
+    assert out.index.shape == (2, 64, 64) and out.index.numpy()[1, 7, 5] == 1
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_global_indices_beyond_2_32(device, monkeypatch):
+    """The resolve pass adds a chunk's int64 offset beyond 2^32 to every key's index (in several
+    CPU ranges), and the chunk merge orders such indices by (depth, index), empty entries last."""
+    monkeypatch.setenv("CAMKERNELS_CPU_THREADS", "3")
+    rng = np.random.default_rng(13)
+    slots = 3 * 2**15 + 7  # several resolve ranges on the CPU (t0 > 0)
+    local = rng.integers(0, 2**32, slots)  # the key's whole 32-bit index word
+    d = rng.uniform(-10, 10, slots).astype(np.float32)
+    bits = d.view(np.int32).astype(np.int64)
+    keys = np.where(bits < 0, bits ^ 0x7FFFFFFF, bits) * 2**32 + local
+    empty = rng.random(slots) < 0.2
+    keys[empty] = np.iinfo(np.int64).max
+    off = 2**32 + 5
+    depth = wp.empty(slots, dtype=wp.float32, device=device)
+    index = wp.empty(slots, dtype=wp.int64, device=device)
+    ck.points._resolve(wp.array(keys, dtype=wp.int64, device=device), off, depth, index, device)
+    want = np.where(empty, -1, local + off)
+    np.testing.assert_array_equal(index.numpy(), want)
+    np.testing.assert_array_equal(depth.numpy(), np.where(empty, np.float32(np.inf), d))
+    assert index.numpy().max() > 2**32 + 2**31
+    # the merge of two chunks' sorted k-lists: (depth, global index), ties on depth included
+    k, pixels = 3, 5000
+    lists = []
+    for base in (2**32 + 7, 2**33 + 3):
+        dd = rng.integers(0, 4, (pixels, k)).astype(np.float32)
+        ii = base + rng.integers(0, 2**31, (pixels, k))
+        pad = rng.random((pixels, k)) < 0.3
+        dd[pad], ii[pad] = np.inf, -1
+        o = np.lexsort((ii, dd, pad), axis=1)  # empties last
+        lists.append((np.take_along_axis(dd, o, 1), np.take_along_axis(ii, o, 1)))
+    (ad, ai), (bd, bi) = lists
+    arrs = [wp.array(x.ravel(), dtype=t, device=device) for x, t in
+            ((ad, wp.float32), (ai, wp.int64), (bd, wp.float32), (bi, wp.int64))]
+    od = wp.empty(pixels * k, dtype=wp.float32, device=device)
+    oi = wp.empty(pixels * k, dtype=wp.int64, device=device)
+    wp.launch(kp.merge, dim=pixels, inputs=[*arrs, k, od, oi], device=device)
+    cd, ci = np.hstack([ad, bd]), np.hstack([ai, bi])
+    o = np.lexsort((ci, cd, ci < 0), axis=1)[:, :k]
+    np.testing.assert_array_equal(oi.numpy().reshape(pixels, k), np.take_along_axis(ci, o, 1))
+    np.testing.assert_array_equal(od.numpy().reshape(pixels, k), np.take_along_axis(cd, o, 1))
+
+
+class _SlicingDLPack(_DLPackOnly):
+    """A DLPack tensor with a shape that slices (as torch, JAX and CuPy tensors do); records the
+    row slices taken."""
+
+    def __init__(self, a, log):
+        super().__init__(a)
+        self.log = log
+
+    @property
+    def shape(self):
+        return tuple(self._a.shape)
+
+    def __getitem__(self, sl):
+        self.log.append((sl.start, sl.stop))
+        return _SlicingDLPack(self._a[sl], self.log)
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_dlpack_tensors_beyond_a_warp_array_go_in_slices(device, monkeypatch):
+    """A DLPack tensor of more rows than a Warp array holds (the limit lowered to 1000 here) is
+    shared a slice at a time (each a view of its rows): renders, projections and prepared clouds
+    equal the numpy array's, float16 ones converted per slice."""
+    cam = ck.scenes.default_cameras(32, 24)["Pinhole"]
+    X = ck.scenes.default_points(5000).astype(np.float32)
+    want = ck.render_points(X, cam, 32, 24, device=device, k=2)
+    want_p = ck.project_points(X, cam, device=device)
+    src = wp.array(X, dtype=wp.float32, device=device)
+    monkeypatch.setattr(_arrays, "MAX_ROWS", 1000)
+    log = []
+    pts = _arrays.points_input(_SlicingDLPack(src, log), 3)
+    assert isinstance(pts, _arrays._Sliced) and _arrays.n_rows(pts) == 5000
+    part = _arrays.rows(pts, 1000, 2000, device)
+    assert part.ptr == src.ptr + 1000 * 12 and part.shape == (1000, 3)  # a view, no copy
+    for chunk in (1000, 777):
+        log.clear()
+        got = ck.render_points(_SlicingDLPack(src, log), cam, 32, 24, k=2, chunk_size=chunk)
+        assert got.index.tobytes() == want.index.tobytes() and got.depth.tobytes() == want.depth.tobytes()
+        spans = sorted(s for s in log if s != (0, 1))  # (0, 1): the row that checks the dtype
+        assert [a for a, _ in spans] == list(range(0, 5000, chunk))
+        assert all(b - a <= chunk for a, b in spans) and spans[-1][1] == 5000
+    got_p = ck.project_points(_SlicingDLPack(src, []), cam)
+    assert got_p.uv.tobytes() == want_p.uv.tobytes() and got_p.valid.tobytes() == want_p.valid.tobytes()
+    dp = ck.prepare_points(_SlicingDLPack(src, []))
+    assert ck.render_points(dp, cam, 32, 24, k=2).index.tobytes() == want.index.tobytes()
+    half = X.astype(np.float16)
+    want16 = ck.render_points(half.astype(np.float32), cam, 32, 24, device=device, k=2)
+    src16 = wp.array(half, dtype=wp.float16, device=device)
+    got16 = ck.render_points(_SlicingDLPack(src16, []), cam, 32, 24, k=2, chunk_size=1000)
+    assert got16.index.tobytes() == want16.index.tobytes()
+    with pytest.raises(ValueError, match=r"points must have shape \(N, 2\)"):
+        ck.render_points(_SlicingDLPack(src, []), ck.scenes.default_cameras(8, 8)["LineCamera"], 8, None)
+    with pytest.raises(TypeError, match="float16, float32 or float64"):
+        _arrays.points_input(_SlicingDLPack(wp.array(X.astype(np.int32), dtype=wp.int32,
+                                                     device=device), []), 3)
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_float16_everywhere_and_longdouble_refused(device):
+    """float16 points give the buffers of their (exact) float32 values whether numpy, Warp
+    (scalar or vec3h) or DLPack; numpy longdouble, which float64 would round, raises TypeError
+    (where it is wider than float64)."""
+    cam = ck.Pinhole.from_intrinsics(f=20, cx=8, cy=6, t=[0, 0, 3])
+    X = np.random.default_rng(14).uniform(-1, 1, (3000, 3))
+    half = X.astype(np.float16)
+    exact = half.astype(np.float32)
+    want = ck.render_points(exact, cam, 16, 12, device=device, k=2)
+    want_p = ck.project_points(exact, cam, device=device)
+    assert want_p.uv.tobytes() == cam.project(half).uv.tobytes()
+    for inp in (half, wp.array(half, dtype=wp.float16, device=device),
+                wp.array(half, dtype=wp.vec3h, device=device),
+                _DLPackOnly(wp.array(half, dtype=wp.float16, device=device)), half.tolist()):
+        exp, exp_p = want, want_p
+        if isinstance(inp, list):  # a list is float64: the same values here
+            exp = ck.render_points(exact.astype(np.float64), cam, 16, 12, device=device, k=2)
+        got = ck.render_points(inp, cam, 16, 12, device=device, k=2)
+        assert got.index.tobytes() == exp.index.tobytes() and got.depth.tobytes() == exp.depth.tobytes()
+        pr = ck.project_points(inp, cam, device=device)
+        assert pr.uv.tobytes() == exp_p.uv.tobytes() and pr.valid.tobytes() == exp_p.valid.tobytes()
+        if not isinstance(inp, list):
+            dp = ck.prepare_points(inp, device=device)
+            assert dp.points.dtype == wp.float32
+            assert ck.render_points(dp, cam, 16, 12, k=2).index.tobytes() == want.index.tobytes()
+    assert _arrays.points_input(half, 3).dtype == np.float32
+    ld = X.astype(np.longdouble)
+    if ld.dtype.itemsize > 8:
+        for f in (lambda p: ck.render_points(p, cam, 16, 12, device=device),
+                  lambda p: ck.project_points(p, cam, device=device), cam.project,
+                  lambda p: reference.render_points(p, cam, 16, 12)):
+            with pytest.raises(TypeError, match=r"float16, float32 or float64, got float(96|128)"):
+                f(ld)
+            with pytest.raises(TypeError, match="float16, float32 or float64"):
+                f(list(ld))  # numpy scalars of that dtype in a list
+    else:  # longdouble is float64 here
+        assert ck.render_points(ld, cam, 16, 12, device=device).index.tobytes() == ck.render_points(
+            X, cam, 16, 12, device=device).index.tobytes()
+    for bad in (wp.array(X.astype(np.int32), dtype=wp.int32, device=device),
+                wp.zeros(4, dtype=wp.vec3i, device=device)):
+        with pytest.raises(TypeError, match="float16, float32 or float64"):
+            ck.render_points(bad, cam, 16, 12)
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_inputs_warp_cannot_index_are_refused(device):
+    """A Warp array whose byte stride reaches 2^31 (Warp would wrap it) raises ValueError;
+    prepare_points refuses 2^30 points (its sort needs 2^31 slots, more than a Warp array)."""
+    base = wp.zeros(4, dtype=wp.float64, device=device)
+    wide = wp.array(ptr=base.ptr, dtype=wp.float64, shape=(2, 3), strides=(2**31, 8), device=device)
+    with pytest.raises(ValueError, match=r"byte strides \(2147483648, 8\).*contiguous"):
+        ck.render_points(wide, ck.Pinhole.from_intrinsics(f=1), 4, 4)
+    big = _zero_stride([0.0, 0.0, 1.0], 2**30, device)
+    with pytest.raises(ValueError, match=r"at most 2\*\*30 - 1 points, got 1073741824"):
+        ck.prepare_points(big)
