@@ -93,6 +93,9 @@ def main(argv=None) -> int:
                     help="comma list of optional baselines to try (open3d, torch)")
     ap.add_argument("--prepared", action="store_true",
                     help="also render the cloud sorted once by prepare_points (its time apart)")
+    ap.add_argument("--interleave", action="store_true",
+                    help="also time camkernels and Open3D alternately, call by call (A/B), and "
+                         "report the spread of their ratio (a shared machine drifts)")
     ap.add_argument("--json", help="write the measurements to this file")
     a = ap.parse_args(argv)
 
@@ -166,10 +169,27 @@ def main(argv=None) -> int:
             pcd = o3d.t.geometry.PointCloud(o3c.Tensor(X, device=o3dev))
             K = o3c.Tensor(cam.K, dtype=o3c.float64)
             E = o3c.Tensor(np.vstack([np.column_stack([cam.R, cam.t]), [0, 0, 0, 1]]), dtype=o3c.float64)
-            t = timed(lambda: pcd.project_to_depth_image(a.width, a.height, K, E, depth_scale=1.0,
-                                                         depth_max=1e9), a.repeats, a.warmup,
-                      (lambda: o3c.cuda.synchronize()) if dev.startswith("cuda") else (lambda: None))
+            def o3d_fn():
+                pcd.project_to_depth_image(a.width, a.height, K, E, depth_scale=1.0, depth_max=1e9)
+
+            o3d_sync = (lambda: o3c.cuda.synchronize()) if dev.startswith("cuda") else (lambda: None)
+            t = timed(o3d_fn, a.repeats, a.warmup, o3d_sync)
             report(rows, f"open3d project_to_depth_image ({o3dev})", a.n, t, note="depth only")
+            if a.interleave:
+                ours = lambda: ck.render_points(Xd, cam, a.width, h, device=dev, as_numpy=False, **kw)  # noqa: E731
+                ta, tb = [], []
+                for r in range(a.repeats):
+                    for fn, sy, out in ((ours, sync, ta), (o3d_fn, o3d_sync, tb))[::1 if r % 2 else -1]:
+                        out.extend(timed(fn, 1, 0, lambda: (sync(), o3d_sync())))
+                ratio = sorted(b / a_ for a_, b in zip(ta, tb))
+                med = statistics.median(ratio)
+                rows.append({"what": "interleaved A/B: open3d time / camkernels time", "n": a.n,
+                             "camkernels_ms": 1e3 * statistics.median(ta),
+                             "open3d_ms": 1e3 * statistics.median(tb), "ratio_median": med,
+                             "ratio_min": ratio[0], "ratio_max": ratio[-1]})
+                print(f"interleaved A/B ({a.repeats} rounds): camkernels {1e3 * statistics.median(ta):.1f} ms, "
+                      f"open3d {1e3 * statistics.median(tb):.1f} ms; open3d / camkernels per round: "
+                      f"median {med:.2f}x, range {ratio[0]:.2f}-{ratio[-1]:.2f}x", flush=True)
     if "torch" in base and cam.kind == "pinhole" and a.k == 1 and a.radius == 0:
         try:
             import torch

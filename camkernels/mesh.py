@@ -26,6 +26,8 @@ PIXELS_PER_SPLIT_FACE = 8
 EXTRA_GRID = 1 << 18
 _BOX_PAD = 1e-6  # relative enlargement of the float32 BVH boxes around the float64 faces
 _BOX_PAD64 = 1e-12  # the same relative to the world coordinates of the boxes' centre
+#: Camera-frame BVHs a ``DeviceMesh`` keeps for para-perspective cameras (one per linear stage).
+FRAME_BVH_KEEP = 4
 #: Faces a leaf of the BVH holds at most (``wp.Bvh``'s ``leaf_size``).
 BVH_LEAF_SIZE = 1
 #: Per device kind: whether triangle meshes are ray cast by the float32-filtered caster first
@@ -33,8 +35,24 @@ BVH_LEAF_SIZE = 1
 #: error bounds, float64 tests of its possible hits only; the exact caster redoes the pixels it
 #: leaves) or by the exact caster alone (every candidate tested in float64). Both give the same
 #: buffers bit for bit (tests run both); the filter is the faster on an H100 and no slower on
-#: the CPU (bench/RESULTS.md).
+#: the CPU (bench/RESULTS.md). The filter's C++ traversal reads Warp's BVH nodes through Warp's
+#: C++ types, so it is on only for the Warp releases it was tested with (``FILTER_WARP``); with
+#: any other release the exact caster (Warp's public ``bvh_query_ray``) does all the work.
 RAY_FILTER = {"cpu": True, "cuda": True}
+#: Warp releases (major.minor) whose BVH layout the filtered caster was tested against.
+FILTER_WARP = ("1.19",)
+
+
+def _warp_release() -> str:
+    try:
+        from importlib.metadata import version
+        return ".".join(version("warp-lang").split(".")[:2])
+    except Exception:  # not installed as a distribution (a source tree): trust it
+        return FILTER_WARP[0]
+
+
+if _warp_release() not in FILTER_WARP:
+    RAY_FILTER = {"cpu": False, "cuda": False}
 
 
 def _kernels():
@@ -91,7 +109,7 @@ class DeviceMesh:
         self._bvh = None
         self._rows = None
         self._rows32 = None
-        self._frame = None  # (key, frame data) of the last camera-frame BVH (para-perspective)
+        self._frames: dict = {}  # camera-frame BVHs by linear stage, oldest first (para-perspective)
         self._lock = threading.Lock()  # threads sharing the mesh build each of these once
         self.bvh_build_ms: float | None = None
 
@@ -147,18 +165,21 @@ class DeviceMesh:
     def frame_bvh(self, A: np.ndarray):
         """(vertices A (X, 1) as a float64 Warp array, their largest |coordinate|, BVH, items) for
         the linear map A (a camera's ``linear_stage``); BVH and items are None when no face is
-        valid. The last one is kept, so renders through one camera build it once."""
+        valid. The last ``FRAME_BVH_KEEP`` are kept (least recently used out), so renders
+        through a few cameras, a batch of them included, build each once."""
         wp = _arrays.warp()
         key = A.tobytes()
         with self._lock:
-            entry = self._frame
-            if entry is None or entry[0] != key:
+            data = self._frames.pop(key, None)
+            if data is None:
                 Vc = apply_linear(A, self.vertices)
                 bvh, items, _ = self.build(Vc) if len(self.valid_faces) else (None, None, None)
                 data = (wp.array(Vc, dtype=wp.float64, device=self.device),
                         float(np.abs(Vc).max(initial=0.0)), bvh, items)
-                entry = self._frame = (key, data)
-            return entry[1]
+            self._frames[key] = data
+            while len(self._frames) > FRAME_BVH_KEEP:
+                self._frames.pop(next(iter(self._frames)))
+            return data
 
     def rows(self):
         """(items, 9) float64 Warp array: BVH item r's triangle (X0, X1, X2) in one row, so the
@@ -207,7 +228,10 @@ def prepare_mesh(vertices: Any, faces: Any = None, *, device: str | None = None,
             GPU), "median".
         dim: 3 for triangle meshes, 2 for segment meshes (default: from the vertices' shape).
     """
-    if faces is None and hasattr(vertices, "vertices") and hasattr(vertices, "faces"):
+    if hasattr(vertices, "vertices") and hasattr(vertices, "faces"):
+        if faces is not None:
+            raise TypeError(f"faces must be None when vertices is a mesh ({type(vertices).__name__}), "
+                            "which brings its own faces")
         vertices, faces = np.asarray(vertices.vertices), np.asarray(vertices.faces)
     if faces is None:
         raise TypeError("faces must be given (an (F, 3) integer array) unless vertices is a mesh")
@@ -260,7 +284,8 @@ def render_mesh(vertices: Any, faces: Any, camera: Any, width: int, height: int 
             (the rasterizer where it is exact, else the caster).
         near, far: inclusive depth clip range.
         cull_backfaces: skip faces whose outward normal ``(v1 - v0) x (v2 - v0)`` points away
-            from the camera.
+            from the camera (front faces run counter-clockwise in the image as displayed, x
+            right and y down: ``(u1 - u0)(v2 - v0) - (u2 - u0)(v1 - v0) < 0``).
         device: Warp device; default the ``DeviceMesh``'s, else "cpu".
         as_numpy: numpy results (default) or Warp arrays on ``device``.
 

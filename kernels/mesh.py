@@ -2,19 +2,27 @@
 casters on a BVH for every camera, all writing depth, face and barycentric buffers.
 
 Rasterizer (homogeneous 2D rasterization): each vertex goes to ``x = H (X, 1)`` (x, y, w and
-depth); a face's edge functions are ``E_i(p) = p . (x_j x x_k)`` for the pixel centre
+depth); a face's edge functions are ``E_i(p) = det[x_j; x_k; p]`` for the pixel centre
 ``p = (u, v, 1)``, its barycentrics ``b_i = E_i / sum E`` (perspective-correct) and its depth
-``sum b_i z_i`` (the exact ray/plane intersection). No near-plane clipping is needed. Ties on an
-edge are broken by moving the sample to ``p + (eps, eps^2)`` symbolically, and shared edges have
-exactly opposite edge functions, so a closed mesh covers each pixel centre exactly once per layer.
-Work is split in 8x8-pixel tiles of each face's bounding box, one thread per tile.
+``sum b_i z_i`` (the exact ray/plane intersection). No near-plane clipping is needed. E_i is
+evaluated as the 2D cross product ``q_j x q_k`` of the vertex images shifted to the pixel,
+``q = (x - u w, y - v w)``: q depends on its vertex and the pixel alone, so every face sharing a
+vertex sees the same q, and a cross product of two floats ``a d - b c`` has the sign of its
+exact value or is 0 (rounding is monotonic). Ties (E = 0) are broken by moving the sample to
+``p + (eps, eps^2)`` symbolically, and shared edges have exactly opposite edge functions, so a
+closed mesh covers each pixel centre exactly once per layer, also where vertices fall on pixel
+centres. Work is split in 8x8-pixel tiles of each face's bounding box, one thread per tile.
 
 Ray casters: a float32 BVH over slightly enlarged face boxes finds the candidates; each is tested
-with the reference's float64 formulas, written out in the same order, on its float64 vertices
+with the reference's float64 watertight ray/triangle test (Woop, Benthin, Wald 2013: edge
+functions are 2D cross products of per-vertex sheared values, so faces sharing a vertex or an
+edge see the same numbers), written out in the same order, on its float64 vertices
 packed in one row per BVH item, and the smallest (depth32, face) wins; the traversal limit
-shrinks as hits are found. The filtered caster (triangle meshes on CUDA) traverses in float32
-only, nearest child first, testing each candidate in float32 with a rigorous error bound: a
-triangle it rejects is one the float64 test rejects, so only its at most two possible hits are
+shrinks as hits are found. The filtered caster (triangle meshes, every device) traverses in float32
+only, nearest child first, testing each candidate in float32 (Moeller-Trumbore) with a rigorous
+bound on its error from the exact value: a triangle it rejects is one the float64 test rejects
+(but where the float64 test's rounding is itself decisive, in pixels the reference marks
+ambiguous), so only its at most two possible hits are
 tested in float64 after the traversal, and pixels with more go to the exact caster again.
 """
 
@@ -81,38 +89,39 @@ def xyw(x: wp.vec4d) -> wp.vec3d:
 
 
 @wp.func
-def edge_inside(e: wp.float64, c: wp.vec3d) -> bool:
-    """e > 0 at the sample moved by (eps, eps^2): the tie rule on edges."""
+def edge_inside(sg: wp.float64, e: wp.float64, xj: wp.vec4d, xk: wp.vec4d) -> bool:
+    """sg e > 0 at the sample moved by (eps, eps^2): the tie rule on edge (j, k), whose
+    function's u and v rates are the first two components of x_j x x_k."""
     if e != ZERO:
-        return e > ZERO
+        return sg * e > ZERO
+    c = cross3(xyw(xj), xyw(xk))
     if c[0] != ZERO:
-        return c[0] > ZERO
-    return c[1] > ZERO
+        return sg * c[0] > ZERO
+    return sg * c[1] > ZERO
 
 
 @wp.func
-def edge_coefficients(x0: wp.vec4d, x1: wp.vec4d, x2: wp.vec4d) -> wp.mat33d:
-    """Rows c_i = x_j x x_k (homogeneous image coordinates): E_i(p) = c_i . p."""
-    a0 = xyw(x0)
-    a1 = xyw(x1)
-    a2 = xyw(x2)
-    c0 = cross3(a1, a2)
-    c1 = cross3(a2, a0)
-    c2 = cross3(a0, a1)
-    return wp.mat33d(c0[0], c0[1], c0[2], c1[0], c1[1], c1[2], c2[0], c2[1], c2[2])
+def shifted(x: wp.vec4d, u: wp.float64, v: wp.float64) -> wp.vec2d:
+    """A vertex image moved to the pixel (u, v): (x - u w, y - v w)."""
+    return wp.vec2d(x[0] - u * x[2], x[1] - v * x[2])
 
 
 @wp.func
-def raster_at(c: wp.mat33d, z: wp.vec3d, u: wp.float64, v: wp.float64) -> wp.vec4d:
-    """(depth, b0, b1, b2) of the face with edge coefficients c and vertex depths z at pixel
-    centre (u, v); depth NaN outside."""
-    c0 = wp.vec3d(c[0, 0], c[0, 1], c[0, 2])
-    c1 = wp.vec3d(c[1, 0], c[1, 1], c[1, 2])
-    c2 = wp.vec3d(c[2, 0], c[2, 1], c[2, 2])
-    p = wp.vec3d(u, v, ONE)
-    e0 = dot3(c0, p)
-    e1 = dot3(c1, p)
-    e2 = dot3(c2, p)
+def cross2(a: wp.vec2d, b: wp.vec2d) -> wp.float64:
+    """a0 b1 - a1 b0."""
+    return a[0] * b[1] - a[1] * b[0]
+
+
+@wp.func
+def raster_eval(x0: wp.vec4d, x1: wp.vec4d, x2: wp.vec4d, u: wp.float64, v: wp.float64) -> wp.vec4d:
+    """(depth, b0, b1, b2) of the face with vertex images x0, x1, x2 at pixel centre (u, v);
+    depth NaN outside."""
+    q0 = shifted(x0, u, v)
+    q1 = shifted(x1, u, v)
+    q2 = shifted(x2, u, v)
+    e0 = cross2(q1, q2)
+    e1 = cross2(q2, q0)
+    e2 = cross2(q0, q1)
     s = (e0 + e1) + e2
     nan = wp.float64(wp.nan)
     if s == ZERO or not finite(s):
@@ -120,18 +129,12 @@ def raster_at(c: wp.mat33d, z: wp.vec3d, u: wp.float64, v: wp.float64) -> wp.vec
     sg = ONE
     if s < ZERO:
         sg = -ONE
-    if not (edge_inside(sg * e0, sg * c0) and edge_inside(sg * e1, sg * c1) and edge_inside(sg * e2, sg * c2)):
+    if not (edge_inside(sg, e0, x1, x2) and edge_inside(sg, e1, x2, x0) and edge_inside(sg, e2, x0, x1)):
         return wp.vec4d(nan, nan, nan, nan)
     b0 = e0 / s
     b1 = e1 / s
     b2 = e2 / s
-    return wp.vec4d((b0 * z[0] + b1 * z[1]) + b2 * z[2], b0, b1, b2)
-
-
-@wp.func
-def raster_eval(x0: wp.vec4d, x1: wp.vec4d, x2: wp.vec4d, u: wp.float64, v: wp.float64) -> wp.vec4d:
-    """(depth, b0, b1, b2) of the face with vertex images x0, x1, x2 at pixel centre (u, v)."""
-    return raster_at(edge_coefficients(x0, x1, x2), wp.vec3d(x0[3], x1[3], x2[3]), u, v)
+    return wp.vec4d((b0 * x0[3] + b1 * x1[3]) + b2 * x2[3], b0, b1, b2)
 
 
 @wp.func
@@ -141,6 +144,75 @@ def faces_forward(cam: RasterCam, X0: wp.vec3d, X1: wp.vec3d, X2: wp.vec3d) -> b
     if cam.central != 0:
         return dot3(X0 - cam.anchor, n) < ZERO
     return dot3(cam.anchor, n) < ZERO
+
+
+@wp.func
+def finite_abs(x: wp.float64) -> wp.float64:
+    """|x|, or 0 for an infinite x."""
+    if finite(x):
+        return wp.abs(x)
+    return ZERO
+
+
+@wp.func
+def box_point(x: wp.vec3d, box: wp.vec4d) -> wp.vec4d:
+    """The box (umin, umax, vmin, vmax) grown by the image (x / w, y / w) of x = (x, y, w)."""
+    u = x[0] / x[2]
+    v = x[1] / x[2]
+    return wp.vec4d(wp.min(box[0], u), wp.max(box[1], u), wp.min(box[2], v), wp.max(box[3], v))
+
+
+@wp.func
+def box_direction(x: wp.float64, y: wp.float64, tx: wp.float64, ty: wp.float64, box: wp.vec4d) -> wp.vec4d:
+    """The box opened by a point at infinity in direction (x, y): towards the sign of each
+    component, both ways where it is within its rounding tolerance (tx, ty) of 0."""
+    inf = wp.float64(wp.inf)
+    b = box
+    if x > -tx:
+        b[1] = inf
+    if x < tx:
+        b[0] = -inf
+    if y > -ty:
+        b[3] = inf
+    if y < ty:
+        b[2] = -inf
+    return b
+
+
+@wp.func
+def front_edge(xi: wp.vec4d, xj: wp.vec4d, zc: wp.float64, box: wp.vec4d) -> wp.vec4d:
+    """Grow the box by vertex i if it is in front (depth - zc >= 0) and by the point where edge
+    (i, j) crosses the depth zc: finite where its w is clearly positive, else a point at
+    infinity (zc = 0: the principal plane)."""
+    gi = xi[3] - zc
+    gj = xj[3] - zc
+    b = box
+    if gi > ZERO and xi[2] > ZERO:
+        b = box_point(xyw(xi), b)
+    elif gi >= ZERO:
+        b = box_direction(xi[0], xi[1], wp.float64(1e-9) * wp.abs(xi[0]), wp.float64(1e-9) * wp.abs(xi[1]), b)
+    if (gi > ZERO and gj < ZERO) or (gi < ZERO and gj > ZERO):
+        t = gi / (gi - gj)
+        c = xi + t * (xj - xi)
+        tw = wp.float64(1e-9) * (wp.abs(xi[2]) + wp.abs(xj[2]))
+        if c[2] > tw:
+            b = box_point(xyw(c), b)
+        else:
+            b = box_direction(c[0], c[1], wp.float64(1e-9) * (wp.abs(xi[0]) + wp.abs(xj[0])),
+                              wp.float64(1e-9) * (wp.abs(xi[1]) + wp.abs(xj[1])), b)
+    return b
+
+
+@wp.func
+def front_box(x0: wp.vec4d, x1: wp.vec4d, x2: wp.vec4d, zc: wp.float64) -> wp.vec4d:
+    """Image box (umin, umax, vmin, vmax) of the part of a face crossing a central camera's
+    principal plane that lies at depth >= zc (> 0: near; 0: in front); empty: umin > umax."""
+    inf = wp.float64(wp.inf)
+    b = wp.vec4d(inf, -inf, inf, -inf)
+    b = front_edge(x0, x1, zc, b)
+    b = front_edge(x1, x2, zc, b)
+    b = front_edge(x2, x0, zc, b)
+    return b
 
 
 @wp.kernel(enable_backward=False)
@@ -169,36 +241,33 @@ def raster_setup(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
     zmax = wp.max(wp.max(x0[3], x1[3]), x2[3])
     if zmax < near or zmin > far or zmax <= cam.lo or zmin >= cam.hi:
         return  # depth is affine over the face: no point of it can be drawn
-    c0 = int(0)
-    r0 = int(0)
-    c1 = width - 1
-    r1 = height - 1
     w_pos = x0[2] > ZERO and x1[2] > ZERO and x2[2] > ZERO
     w_neg = x0[2] < ZERO and x1[2] < ZERO and x2[2] < ZERO
+    inf = wp.float64(wp.inf)
+    box = wp.vec4d(-inf, inf, -inf, inf)  # a face crossing the line at infinity: whole image
     if w_pos or w_neg:
-        u0 = x0[0] / x0[2]
-        u1 = x1[0] / x1[2]
-        u2 = x2[0] / x2[2]
-        v0 = x0[1] / x0[2]
-        v1 = x1[1] / x1[2]
-        v2 = x2[1] / x2[2]
-        umin = wp.min(wp.min(u0, u1), u2)
-        umax = wp.max(wp.max(u0, u1), u2)
-        vmin = wp.min(wp.min(v0, v1), v2)
-        vmax = wp.max(wp.max(v0, v1), v2)
-        tol = wp.float64(1e-7) * (ONE + wp.max(wp.abs(umin) + wp.abs(umax), wp.abs(vmin) + wp.abs(vmax)))
-        # pixel centres col + 0.5 in [umin, umax], widened by a rounding margin, clamped first
-        fc0 = wp.max(wp.ceil(wp.max(umin - tol - wp.float64(0.5), wp.float64(-1.0))), ZERO)
-        fc1 = wp.min(wp.floor(wp.min(umax + tol - wp.float64(0.5), wp.float64(width))), wp.float64(width - 1))
-        fr0 = wp.max(wp.ceil(wp.max(vmin - tol - wp.float64(0.5), wp.float64(-1.0))), ZERO)
-        fr1 = wp.min(wp.floor(wp.min(vmax + tol - wp.float64(0.5), wp.float64(height))), wp.float64(height - 1))
-        if not (fc0 <= fc1 and fr0 <= fr1):
-            return
-        c0 = int(fc0)
-        c1 = int(fc1)
-        r0 = int(fr0)
-        r1 = int(fr1)
-    # otherwise the face crosses the principal plane (or the line at infinity): whole image
+        box = wp.vec4d(inf, -inf, inf, -inf)
+        box = box_point(xyw(x0), box)
+        box = box_point(xyw(x1), box)
+        box = box_point(xyw(x2), box)
+    elif cam.central != 0:
+        box = front_box(x0, x1, x2, wp.max(near, ZERO))
+    umin = box[0]
+    umax = box[1]
+    vmin = box[2]
+    vmax = box[3]
+    tol = wp.float64(1e-7) * (ONE + wp.max(finite_abs(umin) + finite_abs(umax), finite_abs(vmin) + finite_abs(vmax)))
+    # pixel centres col + 0.5 in [umin, umax], widened by a rounding margin, clamped first
+    fc0 = wp.max(wp.ceil(wp.max(umin - tol - wp.float64(0.5), wp.float64(-1.0))), ZERO)
+    fc1 = wp.min(wp.floor(wp.min(umax + tol - wp.float64(0.5), wp.float64(width))), wp.float64(width - 1))
+    fr0 = wp.max(wp.ceil(wp.max(vmin - tol - wp.float64(0.5), wp.float64(-1.0))), ZERO)
+    fr1 = wp.min(wp.floor(wp.min(vmax + tol - wp.float64(0.5), wp.float64(height))), wp.float64(height - 1))
+    if not (fc0 <= fc1 and fr0 <= fr1):
+        return
+    c0 = int(fc0)
+    c1 = int(fc1)
+    r0 = int(fr0)
+    r1 = int(fr1)
     bbox[idx] = wp.vec4i(c0, c1, r0, r1)
     tiles[idx] = wp.int64((c1 - c0 + TILE) / TILE) * wp.int64((r1 - r0 + TILE) / TILE)
 
@@ -224,12 +293,10 @@ def raster_tile(V: wp.array2d(dtype=wp.float64), F: wp.array2d(dtype=wp.int32),
     x0 = hom(cam.H, vertex(V, F[f, 0]))
     x1 = hom(cam.H, vertex(V, F[f, 1]))
     x2 = hom(cam.H, vertex(V, F[f, 2]))
-    coef = edge_coefficients(x0, x1, x2)
-    z = wp.vec3d(x0[3], x1[3], x2[3])
     base = ci * height * width
     for row in range(rs, re + 1):
         for col in range(cs, ce + 1):
-            r = raster_at(coef, z, wp.float64(col) + wp.float64(0.5), wp.float64(row) + wp.float64(0.5))
+            r = raster_eval(x0, x1, x2, wp.float64(col) + wp.float64(0.5), wp.float64(row) + wp.float64(0.5))
             d = r[0]
             if d > cam.lo and d < cam.hi and d >= near and d <= far:
                 d32 = wp.float32(d)
@@ -371,27 +438,57 @@ def ray_at_infinity(p: InfRays, u: wp.float64, v: wp.float64) -> wp.mat33d:
 
 
 @wp.func
+def dominant_axis(D: wp.vec3d) -> int:
+    """The axis of D's largest magnitude (the first of equal ones)."""
+    k = int(0)
+    if wp.abs(D[1]) > wp.abs(D[0]):
+        k = 1
+    if wp.abs(D[2]) > wp.abs(D[k]):
+        k = 2
+    return k
+
+
+@wp.func
+def sheared(A: wp.vec3d, kx: int, ky: int, kz: int, sx: wp.float64, sy: wp.float64) -> wp.vec2d:
+    """A vertex relative to the ray origin, sheared so the ray runs along axis kz."""
+    return wp.vec2d(A[kx] - sx * A[kz], A[ky] - sy * A[kz])
+
+
+@wp.func
 def hit_triangle(O: wp.vec3d, D: wp.vec3d, X0: wp.vec3d, X1: wp.vec3d, X2: wp.vec3d,
                  cull: int) -> wp.vec4d:
-    """Moeller-Trumbore as in the reference: (depth, b0, b1, b2), depth NaN if no hit."""
+    """Watertight ray / triangle (Woop, Benthin, Wald 2013) as in the reference: (depth, b0,
+    b1, b2), depth NaN if no hit."""
     nan = wp.float64(wp.nan)
     miss = wp.vec4d(nan, nan, nan, nan)
-    e1 = X1 - X0
-    e2 = X2 - X0
-    pvec = cross3(D, e2)
-    det = dot3(e1, pvec)
-    inv = ONE / det
-    tvec = O - X0
-    b1 = dot3(tvec, pvec) * inv
-    qvec = cross3(tvec, e1)
-    b2 = dot3(D, qvec) * inv
-    s = dot3(e2, qvec) * inv
+    kz = dominant_axis(D)
+    kx = kz + 1
+    if kx == 3:
+        kx = 0
+    ky = kx + 1
+    if ky == 3:
+        ky = 0
+    sx = D[kx] / D[kz]
+    sy = D[ky] / D[kz]
+    A = X0 - O
+    B = X1 - O
+    C = X2 - O
+    a = sheared(A, kx, ky, kz, sx, sy)
+    b = sheared(B, kx, ky, kz, sx, sy)
+    c = sheared(C, kx, ky, kz, sx, sy)
+    U = cross2(c, b)
+    V = cross2(a, c)
+    W = cross2(b, a)
+    det = (U + V) + W
+    s = (((U * A[kz] + V * B[kz]) + W * C[kz]) / det) / D[kz]
     if det == ZERO or not finite(s):
         return miss
     if cull != 0:
-        if not (dot3(D, cross3(e1, e2)) < ZERO):
+        if not (dot3(D, cross3(X1 - X0, X2 - X0)) < ZERO):
             return miss
-    b0 = (ONE - b1) - b2
+    b0 = U / det
+    b1 = V / det
+    b2 = W / det
     if not (b0 >= ZERO and b1 >= ZERO and b2 >= ZERO):
         return miss
     return wp.vec4d(s, b0, b1, b2)
@@ -399,25 +496,26 @@ def hit_triangle(O: wp.vec3d, D: wp.vec3d, X0: wp.vec3d, X1: wp.vec3d, X2: wp.ve
 
 @wp.func
 def hit_segment(O: wp.vec3d, D: wp.vec3d, X0: wp.vec3d, X1: wp.vec3d, cull: int) -> wp.vec4d:
-    """2D ray / segment as in the reference: (depth, 1 - beta, beta, 0), depth NaN if no hit."""
+    """Watertight 2D ray / segment as in the reference: (depth, b0, b1, 0), depth NaN if no hit."""
     nan = wp.float64(wp.nan)
     miss = wp.vec4d(nan, nan, nan, nan)
-    ex = X1[0] - X0[0]
-    ey = X1[1] - X0[1]
-    det = ex * D[1] - ey * D[0]
-    rx = X0[0] - O[0]
-    ry = X0[1] - O[1]
-    s = (ex * ry - ey * rx) / det
-    beta = (D[0] * ry - D[1] * rx) / det
-    if det == ZERO or not finite(s):
+    r0 = wp.vec2d(X0[0] - O[0], X0[1] - O[1])
+    r1 = wp.vec2d(X1[0] - O[0], X1[1] - O[1])
+    d = wp.vec2d(D[0], D[1])
+    g0 = cross2(d, r0)
+    g1 = cross2(d, r1)
+    den = g1 - g0
+    s = cross2(r0, r1) / den
+    if den == ZERO or not finite(s):
         return miss
     if cull != 0:
-        if not (D[0] * ey - D[1] * ex < ZERO):
+        if not (D[0] * (X1[1] - X0[1]) - D[1] * (X1[0] - X0[0]) < ZERO):
             return miss
-    a = ONE - beta
-    if not (a >= ZERO and beta >= ZERO):
+    b0 = g1 / den
+    b1 = -(g0 / den)
+    if not (b0 >= ZERO and b1 >= ZERO):
         return miss
-    return wp.vec4d(s, a, beta, ZERO)
+    return wp.vec4d(s, b0, b1, ZERO)
 
 
 @wp.func
@@ -598,9 +696,10 @@ REDO = wp.constant(wp.int64(-2))
 # limit maxd, and each leaf triangle tested in float32 against rows32 (X0 - centre, X1 - X0,
 # X2 - X0, L1 norms in w). Moeller-Trumbore without the division: det = e1 . (e x e2),
 # U = T . (e x e2), V = e . (T x e1), S = e2 . (T x e1) with T = org - (X0 - centre); each computed
-# value is within FILTER_KAPPA u of the product of its factors' L1 norms of the float64 test's
+# value is within FILTER_KAPPA u of the product of its factors' L1 norms of its exact value
 # (ka: the triangle's share, kb: the ray's), so a triangle with U, V or det - U - V below minus
-# its bound (signs taken from det) is a miss for the float64 test too; with |det| above its bound,
+# its bound (signs taken from det) is a miss in exact arithmetic, and for the float64 watertight
+# test too, whose rounding is some 2^-29 of that bound (module docstring); with |det| above its bound,
 # t = S / det lies in [t - et, t + et]. A possible hit within the limit takes a slot (or a slot
 # whose hit starts beyond the limit); a certain one (inside by more than the bounds, strictly
 # inside the clipped span by the margin m32) lowers the limit to its t + et + m32. Returns the
@@ -934,7 +1033,7 @@ RAYCAST = {
     "stage": _make_raycast(ray_from_stage, RayStage, **_RAYCAST_OPTIONS),
     "projective_at_infinity": _make_raycast(ray_at_infinity, InfRays, **_RAYCAST_OPTIONS),
 }
-#: The filtered casters (triangle meshes on CUDA; ``camkernels.mesh.RAY_FILTER``), same module,
+#: The filtered casters (triangle meshes, every device; ``camkernels.mesh.RAY_FILTER``), same module,
 #: at most RAYCAST_FILTERED_MAX_REGISTERS registers a thread.
 RAYCAST_FILTERED_MAX_REGISTERS = 64
 _FILTERED_OPTIONS = {"module": RAYCAST_MODULE, "cuda_max_registers": RAYCAST_FILTERED_MAX_REGISTERS}

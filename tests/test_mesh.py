@@ -87,6 +87,28 @@ def test_golden_backface_culling(render):
     np.testing.assert_array_equal(res.face, np.where(LOWER, 0, 1))
 
 
+@pytest.mark.parametrize("model", ["Pinhole", "Orthographic", "LinearPushbroom"])
+def test_front_faces_run_counter_clockwise_in_the_image(render, model):
+    """The documented winding rule of cull_backfaces: a face is kept iff its vertices' images
+    run counter-clockwise as displayed (x right, y down), signed area
+    (u1 - u0)(v2 - v0) - (u2 - u0)(v1 - v0) < 0."""
+    cams = {"Pinhole": PIN, "Orthographic": ck.Orthographic(principal_point=(2.5, 2.5)),
+            "LinearPushbroom": ck.LinearPushbroom(np.array([[1.0, 0, 0, 2.5], [0, 1.0, 0, 0],
+                                                           [0, 0, 1.0, 0]]))}
+    cam = cams[model]
+    V = np.array([[-0.6, -0.6, 1.0], [-0.6, 0.7, 1.0], [0.7, -0.6, 1.0]])
+    if model == "Orthographic":
+        V = V * 3.0
+    if model == "LinearPushbroom":
+        V = V * np.array([3.0, 1.0, 1.0]) + np.array([0.0, 2.5, 0.0])
+    for F in ([[0, 1, 2]], [[0, 2, 1]]):
+        uv = cam.project(V[F[0]]).uv
+        area = (uv[1, 0] - uv[0, 0]) * (uv[2, 1] - uv[0, 1]) - (uv[2, 0] - uv[0, 0]) * (uv[1, 1] - uv[0, 1])
+        kept = (render(V, np.array(F), cam, 5, 5, cull_backfaces=True).face >= 0).any()
+        assert (render(V, np.array(F), cam, 5, 5).face >= 0).any()
+        assert kept == (area < 0), (F, area)
+
+
 def test_golden_orthographic_sees_negative_depth(render):
     cam = ck.Orthographic(principal_point=(2.5, 2.5))
     V = np.array([[-2.2, -2.2, 0.5], [2.6, -2.2, 0.5], [-2.2, 2.6, 0.5],
@@ -178,3 +200,11 @@ def test_bad_vertices_and_flags(render):
         render(V_PIN, F_PIN, PIN, 5, 5, cull_backfaces="yes")
     with pytest.raises(ValueError, match="height must be >= 1"):
         render(V_PIN, F_PIN, PIN, 5, 0)
+
+
+def test_a_mesh_object_brings_its_own_faces(render):
+    box = trimesh.creation.box()
+    with pytest.raises(TypeError, match="faces must be None when vertices is a mesh"):
+        render(box, np.asarray(box.faces), PIN, 5, 5)
+    with pytest.raises(TypeError, match="faces must be None when vertices is a mesh"):
+        ck.prepare_mesh(box, np.asarray(box.faces))

@@ -429,8 +429,8 @@ def test_ray_caster_span_kept_on_the_camera_follows_mesh_and_clip_range(device):
 
 @pytest.mark.parametrize("device", DEVICES)
 def test_paraperspective_frame_bvh_follows_the_camera(device):
-    """A mesh keeps the camera-frame BVH of its last para-perspective camera: the same camera
-    reuses it, another camera gets its own (a stale one would cast against the wrong frame)."""
+    """A mesh keeps the camera-frame BVHs of its last para-perspective cameras: the same camera
+    reuses its own, another camera gets its own (a stale one would cast against the wrong frame)."""
     V, F = ck.scenes.default_mesh()
     c1 = ck.scenes.default_cameras(32, 24)["ParaPerspective"]
     pin = ck.scenes.default_cameras(32, 24)["Pinhole"]
@@ -454,6 +454,16 @@ def test_paraperspective_frame_bvh_follows_the_camera(device):
     got = ck.render_mesh(dm, None, c3, 32, 24, method="raycast", device=device)
     ok = ~reference.ambiguous_mesh(V, F, c3, 32, 24)
     np.testing.assert_array_equal(got.face[ok], reference.render_mesh(V, F, c3, 32, 24).face[ok])
+    # the last FRAME_BVH_KEEP frames are kept (a batch of cameras builds each once), the least
+    # recently used goes first
+    kept2 = dm.frame_bvh(c2.linear_stage())
+    assert dm.frame_bvh(c1.linear_stage()) is kept and dm.frame_bvh(c2.linear_stage()) is kept2
+    others = [np.column_stack([c1.R, c1.t + [0.0, 0.0, 0.1 * (i + 1)]])
+              for i in range(ck.mesh.FRAME_BVH_KEEP - 1)]
+    for A in others:
+        dm.frame_bvh(A)
+    assert dm.frame_bvh(c2.linear_stage()) is kept2      # still among the last FRAME_BVH_KEEP
+    assert dm.frame_bvh(c1.linear_stage()) is not kept   # the least recently used went out
 
 
 @pytest.mark.parametrize("device", RAY_DEVICES)
@@ -676,3 +686,143 @@ def test_faces_seen_edge_on_are_ambiguous(device, seed):
     F = np.concatenate([Ff, np.asarray(box.faces) + len(P)])
     _, want, amb = assert_mesh_matches(V, F, cam, W, H, device, "raycast")
     assert amb[12].any() and not amb[:10].any()
+
+
+def depth_map_mesh(cam, W, H, depth_of_uv, diagonal=None):
+    """A grid whose vertices are the back-projected centres of pixels -1..W, -1..H (the common
+    depth-map mesh): every pixel centre of the image is a vertex shared by up to six faces."""
+    cs, rs = np.meshgrid(np.arange(-1, W + 1) + 0.5, np.arange(-1, H + 1) + 0.5)
+    uv = np.column_stack([cs.ravel(), rs.ravel()])
+    V = cam.back_project(uv, depth_of_uv(uv))
+    nx = W + 2
+    F = []
+    for r in range(H + 1):
+        for c in range(W + 1):
+            a, b, d, e = r * nx + c, r * nx + c + 1, (r + 1) * nx + c, (r + 1) * nx + c + 1
+            F += [[a, b, e], [a, e, d]] if (r + c + (diagonal or 0)) % 2 else [[a, b, d], [b, e, d]]
+    return V, np.array(F)
+
+
+@pytest.mark.parametrize("device", RAY_DEVICES)
+@pytest.mark.parametrize("seed", range(3))
+def test_depth_map_meshes_are_watertight_on_every_pixel(device, seed):
+    """Vertices exactly on the rays of pixel centres (a depth map turned into a mesh and seen by
+    its own camera), so every pixel is ambiguous and none may be left out: the rasterizer covers
+    each centre exactly once (front plus back count 1 on every pixel, ambiguous ones included)
+    and both methods leave no hole, so a backing plane behind never shows through. Found in
+    review: the former edge functions (c_i . p) and Moeller-Trumbore left holes there."""
+    rng = np.random.default_rng(seed)
+    W, H = 24, 18
+    R, t = ck.geometry.look_at(rng.normal(size=3) * 3, rng.normal(size=3) * 0.1)
+    pin = ck.Pinhole.from_intrinsics(fx=rng.uniform(20, 80), fy=rng.uniform(20, 80),
+                                     cx=W / 2 + rng.uniform(-1, 1), cy=H / 2, skew=rng.uniform(-2, 2),
+                                     R=R, t=t)
+    ortho = ck.ScaledOrthographic(R, [0.0, 0.0, 5.0], k=rng.uniform(5, 20),
+                                  principal_point=(W / 2 + 0.25, H / 2))
+    for cam in (pin, ortho):
+        V, F = depth_map_mesh(cam, W, H, lambda uv: 3 + 0.5 * np.sin(uv[:, 0] / 7) + 0.3 * np.cos(uv[:, 1] / 5),
+                              diagonal=seed)
+        np.testing.assert_array_equal(coverage(V, F, cam, W, H, device).sum(-1), 1)
+        # a backing quad at depth 10 behind the whole surface
+        quad = cam.back_project(np.array([[-50.0, -50], [W + 50, -50], [W + 50, H + 50], [-50, H + 50]]),
+                                np.full(4, 10.0))
+        Vb = np.vstack([V, quad])
+        n = len(V)
+        Fb = np.vstack([F, [[n, n + 1, n + 2], [n, n + 2, n + 3]]])
+        for method in ("raster", "raycast"):
+            got = ck.render_mesh(Vb, Fb, cam, W, H, device=device, method=method)
+            assert (got.face >= 0).all() and (got.face < len(F)).all(), method
+        want = reference.render_mesh(Vb, Fb, cam, W, H)
+        assert (want.face >= 0).all() and (want.face < len(F)).all()
+
+
+@pytest.mark.parametrize("device", RAY_DEVICES)
+@given(data=st.data())
+def test_fans_around_a_vertex_on_a_pixel_centre_cover_it_once(device, data):
+    """A fan of k faces around a vertex within 0 to 1e-9 px of a pixel centre, in a random plane,
+    far from or near the world origin: exactly one face of the rasterizer covers the centre, and
+    both casters and the reference hit the fan there."""
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**31 - 1)))
+    W = H = 9
+    eye = rng.normal(size=3)
+    eye *= rng.uniform(2, 10) / np.linalg.norm(eye)
+    off = rng.normal(size=3) * 10.0 ** data.draw(st.sampled_from([0, 3, 6]))
+    R, t = ck.geometry.look_at(eye + off, off + rng.normal(size=3) * 0.1)
+    f = rng.uniform(5, 500)
+    cam = ck.Pinhole.from_intrinsics(f=f, cx=4.5 + rng.uniform(-0.3, 0.3), cy=4.5 + rng.uniform(-0.3, 0.3),
+                                     skew=rng.uniform(-1, 1), R=R, t=t)
+    d = rng.uniform(1, 8)
+    eps = data.draw(st.sampled_from([0.0, 1e-16, 1e-13, 1e-10]))
+    hub = cam.back_project(np.array([[4.5 + eps * rng.normal(), 4.5 + eps * rng.normal()]]), np.array([d]))[0]
+    n = rng.normal(size=3)
+    n /= np.linalg.norm(n)
+    if abs(n @ R[2]) < 0.2:  # keep the fan's plane well away from edge-on
+        n = R[2]
+    a = np.cross(n, rng.normal(size=3))
+    a /= np.linalg.norm(a)
+    b = np.cross(n, a)
+    k = data.draw(st.sampled_from([3, 4, 6, 8, 12, 32]))
+    ang = (np.arange(k) + rng.uniform(-0.3, 0.3, k)) * (2 * np.pi / k)  # gaps below pi: a true fan
+    ring = hub + (10 ** rng.uniform(-2, 0) * d / f * 3) * (np.cos(ang)[:, None] * a + np.sin(ang)[:, None] * b)
+    V = np.vstack([hub, ring])
+    F = np.array([[0, 1 + i, 1 + (i + 1) % k] for i in range(k)])
+    assert coverage(V, F, cam, W, H, device)[4, 4].sum() == 1
+    for method in ("raster", "raycast"):
+        assert ck.render_mesh(V, F, cam, W, H, device=device, method=method).face[4, 4] >= 0
+    assert reference.render_mesh(V, F, cam, W, H).face[4, 4] >= 0
+
+
+@pytest.mark.parametrize("device", RAY_DEVICES)
+def test_polylines_through_pixel_centres_leave_no_gap(device):
+    """A line camera's closed polygon whose vertices lie on the rays of pixel centres: every
+    pixel whose ray crosses the polygon hits a segment (the watertight segment test). The two
+    outer pixels are left out: the polygon's closing segments lie along their rays."""
+    W = 40
+    cam = ck.LineCamera.from_params(alpha=15.0, x0=W / 2)
+    u = np.arange(W) + 0.5
+    front = cam.back_project(u, 2.0 + 0.3 * np.sin(u / 3))
+    back = cam.back_project(u[::-1], np.full(W, 6.0))
+    V = np.vstack([front, back])
+    F = np.array([[i, (i + 1) % (2 * W)] for i in range(2 * W)])
+    for got in (ck.render_mesh(V, F, cam, W, None, device=device, method="raycast"),
+                reference.render_mesh(V, F, cam, W, None)):
+        assert (got.face[1:-1] >= 0).all() and (got.face[1:-1] < W - 1).all()
+
+
+@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("near", [None, 0.05, 1.5])
+def test_faces_crossing_the_principal_plane_get_tight_boxes(device, near):
+    """Faces crossing the principal plane are boxed by the part in front of the camera (or
+    beyond near), points on the principal plane opening the box towards their direction: the
+    buffers still equal the reference (random faces around the camera, many crossing it), and a
+    ground plane under and behind the camera no longer makes every crossing face test the whole
+    image (the box of such a face lies in the lower part)."""
+    rng = np.random.default_rng(7)
+    W, H = 40, 30
+    R, t = ck.geometry.look_at([0.0, 0.0, 0.0], [0.1, 0.2, 1.0], up=(0, -1, 0))
+    cam = ck.Pinhole.from_intrinsics(f=35.0, cx=W / 2, cy=H / 2, R=R, t=t)
+    V = rng.normal(size=(60, 3)) * 3.0
+    F = rng.integers(0, 60, size=(40, 3))
+    F = F[(F[:, 0] != F[:, 1]) & (F[:, 1] != F[:, 2]) & (F[:, 0] != F[:, 2])]
+    Hm = cam.raster_stage()[0]
+    w = (np.column_stack([V, np.ones(len(V))]) @ Hm.T)[:, 2][F]
+    assert ((w.min(1) < 0) & (w.max(1) > 0)).sum() > 10
+    assert_mesh_matches(V, F, cam, W, H, device, "raster", near=near)
+    # a ground strip y = 1 under the camera from z = -5 to z = 5: boxes of the crossing faces
+    G = np.array([[-5.0, 1.0, -5.0], [5.0, 1.0, -5.0], [5.0, 1.0, 5.0], [-5.0, 1.0, 5.0]])
+    GF = np.array([[0, 1, 2], [0, 2, 3]])
+    bbox = wp.zeros(len(GF), dtype=wp.vec4i, device=device)
+    tiles = wp.zeros(len(GF), dtype=wp.int64, device=device)
+    wp.launch(km.raster_setup, dim=len(GF),
+              inputs=[wp.array(G, dtype=wp.float64, device=device),
+                      wp.array(GF.astype(np.int32), dtype=wp.int32, device=device),
+                      wp.array([raster_params(cam)], dtype=km.RasterCam, device=device), W, H,
+                      -np.inf if near is None else near, np.inf, 0, 0, bbox, tiles], device=device)
+    b = bbox.numpy()
+    want = reference.render_mesh(G, GF, cam, W, H, near=near)
+    rows = np.nonzero((want.face >= 0).any(axis=1))[0]
+    assert len(rows) and rows.min() > 3
+    for f in range(2):
+        if tiles.numpy()[f]:
+            assert b[f][2] >= rows.min() - 1  # not the whole image: the box starts near the horizon
+    assert_mesh_matches(G, GF, cam, W, H, device, "raster", near=near)

@@ -40,7 +40,10 @@ _PAIRS = 1 << 21  # (pixel, triangle) pairs evaluated at once
 def mesh_arrays(vertices: Any, faces: Any, camera: Camera) -> tuple[np.ndarray, np.ndarray]:
     """Vertices as float64 (V, world_dim) and faces as int64 (F, world_dim), validated; accepts
     a ``trimesh.Trimesh`` as ``vertices`` with ``faces=None``."""
-    if faces is None and hasattr(vertices, "vertices") and hasattr(vertices, "faces"):
+    if hasattr(vertices, "vertices") and hasattr(vertices, "faces"):
+        if faces is not None:
+            raise TypeError(f"faces must be None when vertices is a mesh ({type(vertices).__name__}), "
+                            "which brings its own faces")
         vertices, faces = np.asarray(vertices.vertices), np.asarray(vertices.faces)
     dim = camera.world_dim
     V = _checks.points_array(vertices, "vertices", dim).astype(np.float64)
@@ -241,43 +244,71 @@ def _intersect(cam: Camera, V, F, uv, cull, want_off=False):
     if cam.world_dim == 2:
         return [_intersect_segments(O, D, V, F, cull, want_off)]
     v0, v1, v2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-    e1, e2 = (v1 - v0)[None], (v2 - v0)[None]
     Dp, Op = D[:, None, :], O[:, None, :]
     with np.errstate(all="ignore"):
-        # Moeller-Trumbore with the depth-rate direction D: the ray parameter is the depth
-        pvec = _cross(Dp, e2)
-        det = _dot(e1, pvec)
-        inv = 1.0 / det
-        tvec = Op - v0[None]
-        b1 = _dot(tvec, pvec) * inv
-        qvec = _cross(tvec, e1)
-        b2 = _dot(Dp, qvec) * inv
-        s = _dot(e2, qvec) * inv
+        # watertight ray / triangle (Woop, Benthin, Wald 2013) with the depth-rate direction D
+        # (the ray parameter is the depth): each vertex relative to the origin is sheared so that
+        # the ray runs along D's dominant axis kz; the edge functions are 2D cross products of
+        # per-vertex values, so faces sharing a vertex or an edge see the same numbers there
+        kz = _dominant_axis(D)
+        kx = (kz + 1) % 3
+        ky = (kx + 1) % 3
+        rows = np.arange(len(D))
+        Dz = D[rows, kz][:, None]
+        sx, sy = D[rows, kx][:, None] / Dz, D[rows, ky][:, None] / Dz
+
+        def shear(X):
+            A = X[None] - Op
+            Az = _component(A, kz)
+            return _component(A, kx) - sx * Az, _component(A, ky) - sy * Az, Az
+
+        ax, ay, az = shear(v0)
+        bx, by, bz = shear(v1)
+        cx, cy, cz = shear(v2)
+        U = cx * by - cy * bx
+        W_ = bx * ay - by * ax
+        V_ = ax * cy - ay * cx
+        det = (U + V_) + W_
+        s = (((U * az + V_ * bz) + W_ * cz) / det) / Dz
         bad = (det == 0) | ~np.isfinite(s)
         if cull:
-            bad |= ~(_dot(Dp, _cross(e1, e2)) < 0)
+            bad |= ~(_dot(Dp, _cross((v1 - v0)[None], (v2 - v0)[None])) < 0)
         s = np.where(bad, np.nan, s)
-        b = np.stack([(1.0 - b1) - b2, b1, b2], axis=2)
+        b = np.stack([U / det, V_ / det, W_ / det], axis=2)
         off = _off_box(O, D, s, b, v0, v1, v2) if want_off else None
     return [(s, b, off)]
 
 
+def _dominant_axis(D):
+    """Per ray, the axis of D's largest magnitude (the first of equal ones), as the kernels."""
+    a = np.abs(D)
+    k = np.where(a[:, 1] > a[:, 0], 1, 0)
+    return np.where(a[:, 2] > a[np.arange(len(D)), k], 2, k)
+
+
+def _component(A, k):
+    """A[p, t, k[p]] for (P, T, 3) A and per-pixel axes k (P,)."""
+    return np.take_along_axis(A, k[:, None, None], axis=2)[..., 0]
+
+
 def _intersect_segments(O, D, V, F, cull, want_off=False):
     v0, v1 = V[F[:, 0]], V[F[:, 1]]
-    ex, ey = (v1[:, 0] - v0[:, 0])[None], (v1[:, 1] - v0[:, 1])[None]
     dx, dy = D[:, None, 0], D[:, None, 1]
     with np.errstate(all="ignore"):
-        # O + s D = v0 + beta e
-        det = ex * dy - ey * dx
-        rx = v0[None, :, 0] - O[:, None, 0]
-        ry = v0[None, :, 1] - O[:, None, 1]
-        s = (ex * ry - ey * rx) / det
-        beta = (dx * ry - dy * rx) / det
-        bad = (det == 0) | ~np.isfinite(s)
+        # O + s D = b0 v0 + b1 v1 with g_j = D x (v_j - O) per vertex (watertight: a vertex
+        # shared by two segments gives both the same g)
+        r0x, r0y = v0[None, :, 0] - O[:, None, 0], v0[None, :, 1] - O[:, None, 1]
+        r1x, r1y = v1[None, :, 0] - O[:, None, 0], v1[None, :, 1] - O[:, None, 1]
+        g0 = dx * r0y - dy * r0x
+        g1 = dx * r1y - dy * r1x
+        den = g1 - g0
+        s = (r0x * r1y - r0y * r1x) / den
+        bad = (den == 0) | ~np.isfinite(s)
         if cull:
+            ex, ey = (v1[:, 0] - v0[:, 0])[None], (v1[:, 1] - v0[:, 1])[None]
             bad |= ~(dx * ey - dy * ex < 0)   # normal (e_y, -e_x) against D
+        b = np.stack(np.broadcast_arrays(g1 / den, -(g0 / den)), axis=2)
     s = np.where(bad, np.nan, s)
-    b = np.stack(np.broadcast_arrays(1.0 - beta, beta), axis=2)
     off = _off_box(O[:, :2], D[:, :2], s, b, v0[:, :2], v1[:, :2]) if want_off else None
     return s, b, off
 
