@@ -441,17 +441,29 @@ def ray_at_infinity(p: InfRays, u: wp.float64, v: wp.float64) -> wp.mat33d:
 def dominant_axis(D: wp.vec3d) -> int:
     """The axis of D's largest magnitude (the first of equal ones)."""
     k = int(0)
-    if wp.abs(D[1]) > wp.abs(D[0]):
+    m = wp.abs(D[0])
+    if wp.abs(D[1]) > m:
         k = 1
-    if wp.abs(D[2]) > wp.abs(D[k]):
+        m = wp.abs(D[1])
+    if wp.abs(D[2]) > m:
         k = 2
     return k
 
 
 @wp.func
-def sheared(A: wp.vec3d, kx: int, ky: int, kz: int, sx: wp.float64, sy: wp.float64) -> wp.vec2d:
-    """A vertex relative to the ray origin, sheared so the ray runs along axis kz."""
-    return wp.vec2d(A[kx] - sx * A[kz], A[ky] - sy * A[kz])
+def cycled(A: wp.vec3d, kz: int) -> wp.vec3d:
+    """(A[kx], A[ky], A[kz]) with kx, ky the axes after kz (constant indices: no local memory)."""
+    if kz == 0:
+        return wp.vec3d(A[1], A[2], A[0])
+    if kz == 1:
+        return wp.vec3d(A[2], A[0], A[1])
+    return A
+
+
+@wp.func
+def sheared(A: wp.vec3d, sx: wp.float64, sy: wp.float64) -> wp.vec2d:
+    """A cycled vertex (relative to the ray origin) sheared so that the ray runs along its z."""
+    return wp.vec2d(A[0] - sx * A[2], A[1] - sy * A[2])
 
 
 @wp.func
@@ -462,35 +474,40 @@ def hit_triangle(O: wp.vec3d, D: wp.vec3d, X0: wp.vec3d, X1: wp.vec3d, X2: wp.ve
     nan = wp.float64(wp.nan)
     miss = wp.vec4d(nan, nan, nan, nan)
     kz = dominant_axis(D)
-    kx = kz + 1
-    if kx == 3:
-        kx = 0
-    ky = kx + 1
-    if ky == 3:
-        ky = 0
-    sx = D[kx] / D[kz]
-    sy = D[ky] / D[kz]
-    A = X0 - O
-    B = X1 - O
-    C = X2 - O
-    a = sheared(A, kx, ky, kz, sx, sy)
-    b = sheared(B, kx, ky, kz, sx, sy)
-    c = sheared(C, kx, ky, kz, sx, sy)
+    d = cycled(D, kz)
+    rz = ONE / d[2]
+    sx = d[0] * rz
+    sy = d[1] * rz
+    A = cycled(X0 - O, kz)
+    B = cycled(X1 - O, kz)
+    C = cycled(X2 - O, kz)
+    a = sheared(A, sx, sy)
+    b = sheared(B, sx, sy)
+    c = sheared(C, sx, sy)
     U = cross2(c, b)
     V = cross2(a, c)
     W = cross2(b, a)
+    if not ((U >= ZERO and V >= ZERO and W >= ZERO) or (U <= ZERO and V <= ZERO and W <= ZERO)):
+        return miss
     det = (U + V) + W
-    s = (((U * A[kz] + V * B[kz]) + W * C[kz]) / det) / D[kz]
-    if det == ZERO or not finite(s):
+    if det == ZERO:
+        return miss
+    T = (U * A[2] + V * B[2]) + W * C[2]
+    inv = ONE / det
+    b0 = U * inv
+    b1 = V * inv
+    b2 = W * inv
+    s = (T * inv) * rz
+    if not finite(inv):  # |det| below 1 / DBL_MAX: divide instead
+        b0 = U / det
+        b1 = V / det
+        b2 = W / det
+        s = (T / det) * rz
+    if not finite(s):
         return miss
     if cull != 0:
         if not (dot3(D, cross3(X1 - X0, X2 - X0)) < ZERO):
             return miss
-    b0 = U / det
-    b1 = V / det
-    b2 = W / det
-    if not (b0 >= ZERO and b1 >= ZERO and b2 >= ZERO):
-        return miss
     return wp.vec4d(s, b0, b1, b2)
 
 

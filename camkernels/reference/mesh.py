@@ -251,30 +251,32 @@ def _intersect(cam: Camera, V, F, uv, cull, want_off=False):
         # the ray runs along D's dominant axis kz; the edge functions are 2D cross products of
         # per-vertex values, so faces sharing a vertex or an edge see the same numbers there
         kz = _dominant_axis(D)
-        kx = (kz + 1) % 3
-        ky = (kx + 1) % 3
-        rows = np.arange(len(D))
-        Dz = D[rows, kz][:, None]
-        sx, sy = D[rows, kx][:, None] / Dz, D[rows, ky][:, None] / Dz
+        d = _cycled(D[:, None, :], kz)
+        rz = 1.0 / d[..., 2]
+        sx, sy = d[..., 0] * rz, d[..., 1] * rz
 
         def shear(X):
-            A = X[None] - Op
-            Az = _component(A, kz)
-            return _component(A, kx) - sx * Az, _component(A, ky) - sy * Az, Az
+            A = _cycled(X[None] - Op, kz)
+            return A[..., 0] - sx * A[..., 2], A[..., 1] - sy * A[..., 2], A[..., 2]
 
         ax, ay, az = shear(v0)
         bx, by, bz = shear(v1)
         cx, cy, cz = shear(v2)
         U = cx * by - cy * bx
-        W_ = bx * ay - by * ax
         V_ = ax * cy - ay * cx
+        W_ = bx * ay - by * ax
+        inside = ((U >= 0) & (V_ >= 0) & (W_ >= 0)) | ((U <= 0) & (V_ <= 0) & (W_ <= 0))
         det = (U + V_) + W_
-        s = (((U * az + V_ * bz) + W_ * cz) / det) / Dz
-        bad = (det == 0) | ~np.isfinite(s)
+        T = (U * az + V_ * bz) + W_ * cz
+        inv = 1.0 / det
+        tiny = ~np.isfinite(inv)  # |det| below 1 / DBL_MAX: divide instead
+        b = np.stack([np.where(tiny, U / det, U * inv), np.where(tiny, V_ / det, V_ * inv),
+                      np.where(tiny, W_ / det, W_ * inv)], axis=2)
+        s = np.where(tiny, T / det, T * inv) * rz
+        bad = ~inside | (det == 0) | ~np.isfinite(s)
         if cull:
             bad |= ~(_dot(Dp, _cross((v1 - v0)[None], (v2 - v0)[None])) < 0)
         s = np.where(bad, np.nan, s)
-        b = np.stack([U / det, V_ / det, W_ / det], axis=2)
         off = _off_box(O, D, s, b, v0, v1, v2) if want_off else None
     return [(s, b, off)]
 
@@ -286,9 +288,11 @@ def _dominant_axis(D):
     return np.where(a[:, 2] > a[np.arange(len(D)), k], 2, k)
 
 
-def _component(A, k):
-    """A[p, t, k[p]] for (P, T, 3) A and per-pixel axes k (P,)."""
-    return np.take_along_axis(A, k[:, None, None], axis=2)[..., 0]
+def _cycled(A, kz):
+    """(A[kx], A[ky], A[kz]) along the last axis of (P, T, 3) A, kx and ky the axes after the
+    per-pixel kz (P,)."""
+    idx = (kz[:, None] + np.array([1, 2, 3])) % 3
+    return np.take_along_axis(A, np.broadcast_to(idx[:, None, :], A.shape[:2] + (3,)), axis=2)
 
 
 def _intersect_segments(O, D, V, F, cull, want_off=False):
