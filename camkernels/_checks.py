@@ -22,7 +22,7 @@ def _describe(x: Any) -> str:
 def float_matrix(x: Any, name: str, shape: tuple[int, ...]) -> np.ndarray:
     """A finite float64 array of exactly ``shape`` (a copy, read-only). Integer and float inputs
     are accepted; strings, bools, objects and complex numbers are not."""
-    raw = _numeric(x, name, f"a real array of shape {shape}")
+    raw = numeric_array(x, name, f"a real array of shape {shape}")
     a = np.array(raw, dtype=np.float64, copy=True)
     if a.shape != shape:
         raise ValueError(f"{name} must have shape {shape}, got shape {a.shape}")
@@ -32,7 +32,7 @@ def float_matrix(x: Any, name: str, shape: tuple[int, ...]) -> np.ndarray:
     return a
 
 
-def _numeric(x: Any, name: str, what: str) -> np.ndarray:
+def numeric_array(x: Any, name: str, what: str) -> np.ndarray:
     """``x`` as a numpy array of an integer or floating dtype (TypeError otherwise)."""
     try:
         raw = np.asarray(x)
@@ -127,7 +127,7 @@ def points_array(x: Any, name: str = "points", dim: int = 3) -> np.ndarray:
     if isinstance(x, np.ndarray):
         a = x
     elif isinstance(x, (list, tuple)):
-        raw = _numeric(x, name, f"a floating-point array of shape (N, {dim})")
+        raw = numeric_array(x, name, f"a floating-point array of shape (N, {dim})")
         if raw.dtype.kind == "f" and raw.dtype.itemsize > 8:
             a = raw  # refused below
         else:
@@ -152,7 +152,7 @@ def points_array(x: Any, name: str = "points", dim: int = 3) -> np.ndarray:
 
 def image_coords(x: Any, name: str, dim: int) -> np.ndarray:
     """Image coordinates: (N, 2) for 2D images, (N,) for the 1D line camera; float64."""
-    a = _numeric(x, name, "a real array").astype(np.float64)
+    a = numeric_array(x, name, "a real array").astype(np.float64)
     if dim == 1:
         if a.ndim != 1:
             raise ValueError(f"{name} must have shape (N,) for a line camera, got {a.shape}")
@@ -162,7 +162,7 @@ def image_coords(x: Any, name: str, dim: int) -> np.ndarray:
 
 
 def depth_values(x: Any, n: int, name: str = "depth") -> np.ndarray:
-    a = _numeric(x, name, "real")
+    a = numeric_array(x, name, "real")
     a = np.broadcast_to(a.astype(np.float64), (n,)) if a.ndim == 0 else a.astype(np.float64)
     if a.shape != (n,):
         raise ValueError(f"{name} must be a scalar or have shape ({n},), got {a.shape}")

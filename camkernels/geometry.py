@@ -147,7 +147,7 @@ def column_points(P: Any) -> np.ndarray:
 
 
 def _homogeneous(X: Any, name: str = "X") -> tuple[np.ndarray, bool]:
-    a = _checks._numeric(X, name, "a real array of shape (N, 3) or (N, 4)").astype(np.float64)
+    a = _checks.numeric_array(X, name, "a real array of shape (N, 3) or (N, 4)").astype(np.float64)
     one = a.ndim == 1
     a = np.atleast_2d(a)
     if a.ndim != 2 or a.shape[1] not in (3, 4):
@@ -256,7 +256,7 @@ def vanishing_point(P: Any, direction: Any) -> np.ndarray:
     (N, 3)); divide by the last coordinate for pixels (zero for directions parallel to the image
     plane)."""
     P = as_projection_matrix(P)
-    d = _checks._numeric(direction, "direction", "a real array of shape (3,) or (N, 3)")
+    d = _checks.numeric_array(direction, "direction", "a real array of shape (3,) or (N, 3)")
     d = d.astype(np.float64)
     if d.shape[-1:] != (3,) or d.ndim > 2:
         raise ValueError(f"direction must have shape (3,) or (N, 3), got {d.shape}")

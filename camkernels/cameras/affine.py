@@ -79,7 +79,14 @@ class AffineCamera(Camera):
         ``tol`` (relative to the largest entry of K2): ``Orthographic`` needs K2 = I,
         ``ScaledOrthographic`` K2 = k I, ``WeakPerspective`` K2 diagonal (ValueError naming the
         class P does belong to otherwise). The image offset goes into t (x0 = 0), t3 is
-        ``depth_offset``."""
+        ``depth_offset``.
+
+        Args:
+            P: (3, 4) real matrix with last row (0, 0, 0, p34), p34 != 0 (pixels per world unit
+                in its first two rows).
+            depth_offset: depth of the world origin, world units.
+            tol: relative tolerance on K2's form.
+        """
         cam = AffineCamera(P, depth_offset=depth_offset)
         if cls is AffineCamera:
             return cam

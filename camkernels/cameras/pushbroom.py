@@ -85,7 +85,7 @@ class LinearPushbroom(Camera):
 
     def sensor_center(self, u: Any) -> np.ndarray:
         """Sensor centre ``C(u)`` at columns u (N,): (N, 3), ``P C(u) = (u, 0, 0)``."""
-        u = np.atleast_1d(_checks._numeric(u, "u", "a real number or an array of shape (N,)")
+        u = np.atleast_1d(_checks.numeric_array(u, "u", "a real number or an array of shape (N,)")
                           .astype(np.float64))
         if u.ndim != 1:
             raise ValueError(f"u must be a scalar or have shape (N,), got shape {np.shape(u)}")
