@@ -34,7 +34,7 @@ if "--tuning" in sys.argv:  # the ray caster variants of bench/tuning.py, one mo
 
     import points_probe  # noqa: E402
 
-    kernels = list(tuning.raycast_variants().values()) + tuning.filtered_variants()
+    kernels = list(tuning.raycast_variants().values()) + list(tuning.filtered_variants().values())
     kernels += list(tuning.curvecast_variants().values())
     for mod in [k.module for k in kernels] + [points_probe]:
         for path in wp.compile_aot_module(mod, arch=90, use_ptx=False):

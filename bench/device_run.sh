@@ -72,16 +72,17 @@ if has quick; then
     --json "$OUT/probe_1e8.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/probe_gpu.txt"
 fi
 if has profile; then
-  # Nsight Compute on one launch each of the ray caster and the point render kernel (speed of
-  # light, memory workload, occupancy, launch statistics); the memcheck below follows
-  S="--section SpeedOfLight --section MemoryWorkloadAnalysis --section Occupancy --section LaunchStats"
-  timeout 60 ncu --clock-control none --kernel-name regex:raycast --launch-skip 2 --launch-count 1 $S \
+  # Nsight Compute on the ray caster's two launches (float32 traversal, float64 tests) and one
+  # of the point render kernel (speed of light, memory workload, occupancy, launch statistics,
+  # warp stall reasons); the memcheck below follows
+  S="--section SpeedOfLight --section MemoryWorkloadAnalysis --section Occupancy --section LaunchStats --section WarpStateStats"
+  timeout 60 ncu --clock-control none --kernel-name regex:raycast --launch-skip 2 --launch-count 2 $S \
     python3 bench/mesh.py --device cuda:0 --faces 1000000 --width 1920 --height 1080 --methods raycast \
     --repeats 1 --warmup 2 --reference-max 0 > "$OUT/ncu_raycast.txt" 2>&1; echo "ncu raycast rc=$?"
   timeout 60 ncu --clock-control none --kernel-name regex:render --launch-skip 2 --launch-count 1 $S \
     python3 bench/points.py --device cuda:0 --n 100000000 --width 1920 --height 1080 --repeats 1 \
     --warmup 2 --reference-max 0 --baselines none > "$OUT/ncu_points.txt" 2>&1; echo "ncu points rc=$?"
-  grep -E "Duration|Memory Throughput|DRAM Throughput|L2 Hit|L1/TEX Hit|Achieved Occupancy|Theoretical Occupancy|Registers Per|Local Memory|Compute \(SM\) Throughput" "$OUT"/ncu_*.txt
+  grep -E "raycast|render|Duration|Memory Throughput|DRAM Throughput|L2 Hit|L1/TEX Hit|Achieved Occupancy|Theoretical Occupancy|Registers Per|Local Memory|Compute \(SM\) Throughput|Stall|Warp Cycles" "$OUT"/ncu_*.txt
 fi
 if has profile || has memcheck; then
   # compute-sanitizer memcheck on a small render of every model: points (k = 3 with splats, k = 1

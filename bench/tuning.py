@@ -1,7 +1,7 @@
 """Tuning run on the GPU for the choices the ray caster makes by measurement: its register caps
 and thread tile (``kernels/mesh.py`` ``RAYCAST_MAX_REGISTERS``, ``RAYCAST_FILTERED_MAX_REGISTERS``,
 ``RAYCAST_TILE``; the library as called, the exact caster alone with ``RAY_FILTER`` off, the
-filtered caster at other caps with its redo launch), beside two
+filtered caster's two launches at other caps), beside two
 yardsticks: the caster on camkernels' own tree (bench/own_bvh.py: nearest-child-first traversal,
 exact, bit-identical; several builder settings; nodes in scalar or 16-byte loads) and Warp's own float32 ``mesh_query_ray`` on a
 ``wp.Mesh`` (not exact: it differs near edges), in the same tiles.
@@ -35,8 +35,10 @@ RAYCAST_TILES = [(4, 8)]
 #: Register caps of the own-tree caster, and builder settings of the trees it is tried on
 #: (``own_bvh.build``; the first: the defaults).
 OWN_CAPS = [80, 96, 128]
-#: Register caps of the library's filtered caster (``kernels/mesh.py`` ``RAYCAST_FILTERED``).
-FILTERED_CAPS = [48, 56, 64, 72, 80]
+#: Register caps of the library's filtered caster's two launches (``kernels/mesh.py``
+#: ``RAYCAST_FILTERED``, ``RAYCAST_RESOLVE``), each tried with the other's library kernel.
+FILTERED_CAPS = [48, 64, 72]
+RESOLVE_CAPS = [48, 80, 96]
 TREES = [{}, {"leaf_max": 8, "step_cost": 2.0}]
 #: Warp BVHs (constructor, leaf_size) the library's caster is timed on besides its own tree
 #: (``camkernels.mesh``: SAH, ``BVH_LEAF_SIZE``), and the ``wp.Mesh`` BVHs of the bare query.
@@ -91,13 +93,26 @@ def raycast_variants() -> dict:
     return out
 
 
-def filtered_variants() -> list:
-    """The library's filtered caster (pinhole family) at each of FILTERED_CAPS, a module each."""
+def filtered_variants() -> dict:
+    """The library's filtered caster (pinhole family): its float32 traversal at each of
+    FILTERED_CAPS and its float64 tests at each of RESOLVE_CAPS, a module each."""
     from camkernels.kernels import mesh as km
 
-    return [km._make_raycast_filtered(km.ray_from_stage, km.RayStage, module="unique", cuda_max_registers=regs,
-                                      module_options={"fuse_fp": False, "block_dim": km.RAYCAST_BLOCK_DIM})
-            for regs in FILTERED_CAPS]
+    opts = {"module": "unique", "module_options": {"fuse_fp": False, "block_dim": km.RAYCAST_BLOCK_DIM}}
+    out = {("filter", regs): km._make_raycast_filtered(km.ray_from_stage, km.RayStage, cuda_max_registers=regs, **opts)
+           for regs in FILTERED_CAPS}
+    out.update({("resolve", regs): km._make_raycast(km.ray_from_stage, km.RayStage, finish=True,
+                                                     cuda_max_registers=regs, **opts) for regs in RESOLVE_CAPS})
+    # register spills (and the traversal stack) in shared memory, at the blocks per SM of the
+    # library's caps (CUDA 13 toolkits; otherwise the option is ignored)
+    blocks = {"filter": 65536 // (km.RAYCAST_BLOCK_DIM * km.RAYCAST_FILTERED_MAX_REGISTERS),
+              "resolve": 65536 // (km.RAYCAST_BLOCK_DIM * km.RAYCAST_RESOLVE_MAX_REGISTERS)}
+    smem = dict(opts, enable_cuda_smem_spilling=True)
+    out["filter", "smem"] = km._make_raycast_filtered(
+        km.ray_from_stage, km.RayStage, launch_bounds=(km.RAYCAST_BLOCK_DIM, blocks["filter"]), **smem)
+    out["resolve", "smem"] = km._make_raycast(km.ray_from_stage, km.RayStage, finish=True,
+                                              launch_bounds=(km.RAYCAST_BLOCK_DIM, blocks["resolve"]), **smem)
+    return out
 
 
 def build_ms(fn, sync) -> tuple:
@@ -186,8 +201,6 @@ def tune_raycast(a, dev, sync, rows) -> None:
     out = (wp.empty(n, dtype=wp.float32, device=dev), wp.empty(n, dtype=wp.int64, device=dev),
            wp.empty((n, 3), dtype=wp.float32, device=dev))
     common = [params, span, box[0], box[1], box[2], a.width, a.height, args.near, args.far, lo, hi, 0, tiles, 0, *out]
-    none = wp.zeros(1, dtype=wp.int32, device=dev)
-    common_exact = [*common[:-3], -1, none, none, *common[-3:]]  # the exact caster's redo arguments
     block = {"block_dim": km.RAYCAST_BLOCK_DIM} if dev.startswith("cuda") else {}
     lb, ub = dm.boxes()
     trees = []
@@ -204,27 +217,33 @@ def tune_raycast(a, dev, sync, rows) -> None:
                                            wp.array(ub, dtype=wp.vec3f, device=dev),
                                            constructor=ctor, leaf_size=leaf), sync)  # noqa: B023
         print(f"Warp {ctor} BVH, leaves of {leaf}: build {ms:.0f} ms", flush=True)
-        inputs = [dm.rows(), items, wp.uint64(tree.id), *common_exact]
+        inputs = [dm.rows(), items, wp.uint64(tree.id), *common]
         record(("library", km.RAYCAST_MAX_REGISTERS, ctor, leaf), lambda: wp.launch(  # noqa: B023
             km.RAYCAST["stage"], dim=total, device=dev, inputs=inputs, **block), out)  # noqa: B023
-    for regs, kern in zip(FILTERED_CAPS, filtered_variants()):  # with the exact caster's redo launch
-        redo_list = wp.empty(total, dtype=wp.int32, device=dev)
-        redo_count = wp.zeros(1, dtype=wp.int32, device=dev)
-        finputs = [dm.rows(), items, wp.uint64(bvh.id), dm.rows32(), *common[:-3], 0, redo_list, redo_count,
-                   *common[-3:]]
-        einputs = [dm.rows(), items, wp.uint64(bvh.id), *common[:-3], 0, redo_list, redo_count, *common[-3:]]
+    variants = filtered_variants()
+    lib = {"filter": km.RAYCAST_FILTERED["stage"], "resolve": km.RAYCAST_RESOLVE["stage"]}
+    finputs = [wp.uint64(bvh.id), dm.rows32(), params, span, box[0], box[1], box[2], a.width, a.height, 0, tiles, 0,
+               *out]
+    rinputs = [dm.rows(), items, wp.uint64(bvh.id), *common]
+    wp.launch(lib["filter"], dim=total, device=dev, inputs=finputs, **block)  # the first launch's own output
+    first = out[1].numpy()
+    two = ((first & 0xFFFFFFFF) > 0) & ((first >> 32) > 0) & (first > 0)
+    kinds = {"none": int((first == 0).sum()), "two": int(two.sum()), "one": int(((first > 0) & ~two).sum()),
+             "wide": int(((first < 0) & (first != -2**63)).sum()), "redo": int((first == -2**63).sum())}  # REDO
+    print(f"first launch's pixels: {kinds}", flush=True)
+    rows.append({"variant": "first_launch_pixels", **kinds})
+    for (stage, regs), kern in variants.items():
+        two = dict(lib, **{stage: kern})
 
-        def both(kern=kern, finputs=finputs, einputs=einputs, redo_count=redo_count):
-            redo_count.zero_()
-            wp.launch(kern, dim=total, device=dev, inputs=finputs, **block)
-            wp.launch(km.RAYCAST["stage"], dim=total, device=dev, inputs=einputs, **block,
-                      **ck.mesh._redo_blocks(dev))
+        def both(two=two):
+            wp.launch(two["filter"], dim=total, device=dev, inputs=finputs, **block)
+            wp.launch(two["resolve"], dim=total, device=dev, inputs=rinputs, **block)
 
-        record(("library_filtered", regs), both, out)
+        record(("library_filtered", stage, regs), both, out)
     for key, kern in raycast_variants().items():
         runs = []
         if key[0] == "library":
-            runs.append((key, [dm.rows(), items, wp.uint64(bvh.id), *common_exact]))
+            runs.append((key, [dm.rows(), items, wp.uint64(bvh.id), *common]))
         elif key[0] == "own_tree":
             runs += [((*key, str(opts)), [*arrays, *common]) for opts, arrays, _ in trees]
         elif key[0] == "own_tree_vector":

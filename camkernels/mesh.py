@@ -32,8 +32,8 @@ FRAME_BVH_KEEP = 4
 BVH_LEAF_SIZE = 1
 #: Per device kind: whether triangle meshes are ray cast by the float32-filtered caster first
 #: (``kernels/mesh.py`` ``_FILTER_TRAVERSE``: a float32 traversal whose triangle test has rigorous
-#: error bounds, float64 tests of its possible hits only; the exact caster redoes the pixels it
-#: leaves) or by the exact caster alone (every candidate tested in float64). Both give the same
+#: error bounds, then a launch of float64 tests of its possible hits only, which traverses the
+#: rare pixels with more again) or by the exact caster alone (every candidate tested in float64). Both give the same
 #: buffers bit for bit (tests run both); the filter is the faster on an H100 and no slower on
 #: the CPU (bench/RESULTS.md). The filter's C++ traversal reads Warp's BVH nodes through Warp's
 #: C++ types, so it is on only for the Warp releases it was tested with (``FILTER_WARP``); with
@@ -465,32 +465,21 @@ def _raycast(mesh: DeviceMesh, cams, args, cull, empty_mesh, depth, face, bary) 
     exact = km.RAYCAST[which]
     ranges = _cpu.ranges(total, dev, min_work=_cpu.MIN_WORK // 8)
     if empty_mesh or mesh.world_dim != 3 or not RAY_FILTER["cuda" if dev.startswith("cuda") else "cpu"]:
-        none = wp.zeros(1, dtype=wp.int32, device=dev)
-        _cpu.run([partial(wp.launch, exact, dim=b - a, inputs=[rows, items, wp.uint64(bvh_id), *common, a, -1,
-                                                                 none, none, depth, face, bary],
+        _cpu.run([partial(wp.launch, exact, dim=b - a, inputs=[rows, items, wp.uint64(bvh_id), *common, a,
+                                                                 depth, face, bary],
                           device=dev, **block) for a, b in ranges], [exact.module], dev)
         return
-    filtered = km.RAYCAST_FILTERED[which]
+    # the float32 traversal leaves each pixel's possible hits in its buffers; their float64 tests
+    # then write the buffers (each range's pixels are its own in both launches)
     rows32 = mesh.rows32()
-    # the pixels each launch (task) of the filtered caster leaves to the exact one: listed from
-    # redo_list[a], counted in redo_count[task]
-    redo_list = wp.empty(total, dtype=wp.int32, device=dev)
-    redo_count = wp.zeros(len(ranges), dtype=wp.int32, device=dev)
-    _cpu.run([partial(wp.launch, filtered, dim=b - a, inputs=[rows, items, wp.uint64(bvh_id), rows32, *common,
-                                                               a, k, redo_list, redo_count, depth, face, bary],
-                      device=dev, **block) for k, (a, b) in enumerate(ranges)], [exact.module], dev)
-    _cpu.run([partial(wp.launch, exact, dim=b - a, inputs=[rows, items, wp.uint64(bvh_id), *common, a, k,
-                                                            redo_list, redo_count, depth, face, bary],
-                      device=dev, **block, **_redo_blocks(dev)) for k, (a, b) in enumerate(ranges)],
-             [exact.module], dev)
-
-
-def _redo_blocks(dev: str) -> dict:
-    """wp.launch's max_blocks for the exact caster's redo launch on ``dev`` (none on the CPU)."""
-    if not dev.startswith("cuda"):
-        return {}
-    wp = _arrays.warp()
-    return {"max_blocks": _kernels().RAYCAST_REDO_BLOCKS_PER_SM * wp.get_device(dev).sm_count}
+    filtered, resolve = km.RAYCAST_FILTERED[which], km.RAYCAST_RESOLVE[which]
+    geo = [params, span_arr, box[0], box[1], box[2], W, H]
+    _cpu.run([partial(wp.launch, filtered, dim=b - a, inputs=[wp.uint64(bvh_id), rows32, *geo, int(cull), tiles,
+                                                               a, depth, face, bary],
+                      device=dev, **block) for a, b in ranges], [exact.module], dev)
+    _cpu.run([partial(wp.launch, resolve, dim=b - a, inputs=[rows, items, wp.uint64(bvh_id), *common, a,
+                                                              depth, face, bary],
+                      device=dev, **block) for a, b in ranges], [exact.module], dev)
 
 
 def _ray_spans(mesh: DeviceMesh, cams, args, empty_mesh: bool):

@@ -22,8 +22,11 @@ shrinks as hits are found. The filtered caster (triangle meshes, every device) t
 only, nearest child first, testing each candidate in float32 (Moeller-Trumbore) with a rigorous
 bound on its error from the exact value: a triangle it rejects is one the float64 test rejects
 (but where the float64 test's rounding is itself decisive, in pixels the reference marks
-ambiguous), so only its at most two possible hits are
-tested in float64 after the traversal, and pixels with more go to the exact caster again.
+ambiguous). It runs in two launches: the float32 traversal alone writes each pixel's at most two
+possible hits into ``face`` (a pixel with more is traversed again with FILTER_SLOTS slots, held
+in its depth and barycentric buffers too); a second launch tests them in float64 and writes the
+buffers, and traverses the rare pixels with still more exactly. The float32 launch thus holds no
+float64 state and runs at a low register cap, and the second one has little to do.
 """
 
 import warp as wp
@@ -473,6 +476,9 @@ def hit_triangle(O: wp.vec3d, D: wp.vec3d, X0: wp.vec3d, X1: wp.vec3d, X2: wp.ve
     b1, b2), depth NaN if no hit."""
     nan = wp.float64(wp.nan)
     miss = wp.vec4d(nan, nan, nan, nan)
+    if cull != 0:  # first, so that the vertices and D need not stay live through the test
+        if not (dot3(D, cross3(X1 - X0, X2 - X0)) < ZERO):
+            return miss
     kz = dominant_axis(D)
     d = cycled(D, kz)
     rz = ONE / d[2]
@@ -505,9 +511,6 @@ def hit_triangle(O: wp.vec3d, D: wp.vec3d, X0: wp.vec3d, X1: wp.vec3d, X2: wp.ve
         s = (T / det) * rz
     if not finite(s):
         return miss
-    if cull != 0:
-        if not (dot3(D, cross3(X1 - X0, X2 - X0)) < ZERO):
-            return miss
     return wp.vec4d(s, b0, b1, b2)
 
 
@@ -633,68 +636,38 @@ def _pixel_ray(ray, Params):
     return pixel_ray
 
 
-def _make_raycast(ray, Params, **options):
-    # rows[r] is BVH item r's primitive, face items[r]; the winner's barycentrics are
-    # recomputed after the traversal (same test, same numbers) so the loop carries one key.
-    pixel_ray = _pixel_ray(ray, Params)
+@wp.func
+def ray_length(D: wp.vec3d) -> wp.float64:
+    """|D| without overflow or underflow (the largest component times the unit vector's length)."""
+    m = wp.max(wp.max(wp.abs(D[0]), wp.abs(D[1])), wp.abs(D[2]))
+    return m * wp.length(D / m)
 
-    @wp.kernel(enable_backward=False, **options)
-    def raycast(rows: wp.array2d(dtype=wp.float64), items: wp.array(dtype=wp.int32), bvh: wp.uint64,
-                cams: wp.array(dtype=Params), span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d,
-                box_hi: wp.vec3d, centre: wp.vec3d, width: int, height: int, near: wp.float64,
-                far: wp.float64, lo: wp.float64, hi: wp.float64, cull: int, tiles: wp.vec4i,
-                t0: int, task: int, redo_list: wp.array(dtype=wp.int32), redo_count: wp.array(dtype=wp.int32),
-                depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
-                bary: wp.array2d(dtype=wp.float32)):
-        """One ray per pixel centre (thread t0 + tid: ``tile_pixel``); the nearest exact float64 hit.
-        task >= 0: the pixels the filtered caster's launch ``task`` left, redo_list[t0 + tid] for
-        tid < redo_count[task], within the limit it reached (in ``depth``)."""
-        redo = int(0)
-        p = wp.vec3i(-1, -1, -1)
-        if task < 0:
-            p = tile_pixel(wp.tid() + t0, tiles, width, height)
-        elif wp.tid() < redo_count[task]:
-            redo = 1
-            k = redo_list[t0 + wp.tid()]
-            wh = width * height
-            cam = k / wh
-            row = (k - cam * wh) / width
-            p = wp.vec3i(cam, row, (k - cam * wh) - row * width)
-        if p[1] < 0:
-            return
-        ci = p[0]
-        i = (ci * height + p[1]) * width + p[2]
-        O, D = pixel_ray(cams[ci], p[2], p[1])
-        best = EMPTY
-        won = int(-1)
-        bb = wp.vec3d(ZERO, ZERO, ZERO)
-        s0, s1, cast = clipped_span(O, D, span[ci, 0], span[ci, 1], box_lo, box_hi)
-        if cast:
-            # float32 traversal along the unit direction from the clipped start, relative to the
-            # centre (as the BVH's boxes), in distance (depth times nd = |D|)
-            start = (O + s0 * D) - centre
-            nd = ray_length(D)
-            margin = wp.float64(1e-5) * (ONE + wp.abs(s0) + wp.abs(s1))
-            maxd = wp.float32(((s1 - s0) + margin) * nd)
-            if redo != 0:  # the limit the filtered caster reached
-                maxd = wp.min(maxd, depth[i])
-            query = wp.bvh_query_ray(bvh, wp.vec3f(wp.float32(start[0]), wp.float32(start[1]), wp.float32(start[2])),
-                                     wp.vec3f(wp.float32(D[0] / nd), wp.float32(D[1] / nd), wp.float32(D[2] / nd)))
-            item = int(0)
-            while wp.bvh_query_next(query, item, maxd):
-                h = row_hit(O, D, rows, item, cull)
-                if accept(h[0], lo, hi, near, far):
-                    key = hit_key(h[0], items[item])
-                    if key < best:
-                        best = key
-                        won = item
-                        maxd = wp.float32(((h[0] - s0) + margin) * nd)
-            if won >= 0:
-                h = row_hit(O, D, rows, won, cull)
-                bb = wp.vec3d(h[1], h[2], h[3])
-        write_hit(i, best, bb, depth, face, bary)
 
-    return raycast
+@wp.func
+def exact_cast(O: wp.vec3d, D: wp.vec3d, rows: wp.array2d(dtype=wp.float64), items: wp.array(dtype=wp.int32),
+               bvh: wp.uint64, s0: wp.float64, s1: wp.float64, centre: wp.vec3d, near: wp.float64,
+               far: wp.float64, lo: wp.float64, hi: wp.float64, cull: int, limit: wp.float32):
+    """(key, item) of the nearest exact hit of ray O + s D, s in (s0, s1), traversing the BVH in
+    float32 from the start point O + s0 D within ``limit`` along the unit direction (item -1: none)."""
+    # relative to the centre (as the BVH's boxes), in distance (depth times nd = |D|)
+    start = (O + s0 * D) - centre
+    nd = ray_length(D)
+    margin = wp.float64(1e-5) * (ONE + wp.abs(s0) + wp.abs(s1))
+    maxd = wp.min(wp.float32(((s1 - s0) + margin) * nd), limit)
+    query = wp.bvh_query_ray(bvh, wp.vec3f(wp.float32(start[0]), wp.float32(start[1]), wp.float32(start[2])),
+                             wp.vec3f(wp.float32(D[0] / nd), wp.float32(D[1] / nd), wp.float32(D[2] / nd)))
+    best = EMPTY
+    won = int(-1)
+    item = int(0)
+    while wp.bvh_query_next(query, item, maxd):
+        h = row_hit(O, D, rows, item, cull)
+        if accept(h[0], lo, hi, near, far):
+            key = hit_key(h[0], items[item])
+            if key < best:
+                best = key
+                won = item
+                maxd = wp.float32(((h[0] - s0) + margin) * nd)
+    return best, won
 
 
 #: The float32 filter's relative error factor (its first-order bound is about 13 u: inputs rounded
@@ -703,9 +676,11 @@ def _make_raycast(ray, Params, **options):
 FILTER_KAPPA = 64.0
 _U32 = 2.0 ** -24
 _U64 = 2.0 ** -53
-#: Marks, in ``face``, a pixel the filtered caster leaves to the exact one (more possible hits than
-#: FILTER_SLOTS; ``depth`` then holds its limit along the unit direction).
-REDO = wp.constant(wp.int64(-2))
+#: Marks, in ``face``, a pixel the filtered caster's first launch leaves to the exact traversal
+#: (more possible hits than FILTER_SLOTS; ``depth`` then holds its limit along the unit
+#: direction). Its other values: two slots (``slots_key``, >= 0), or FILTER_SLOTS of them (the
+#: complement of a ``slots_key``, then ``depth`` and ``bary``'s bits, ``wide_slot``).
+REDO = wp.constant(wp.int64(-9223372036854775807 - 1))
 
 # The filtered traversal, in C++ over Warp's own BVH (``wp.Bvh``: nodes as two packed halves,
 # leaves as ranges of ``primitive_indices``): nearest child first, a stack of packed nodes, every
@@ -847,8 +822,9 @@ _FILTER_TRAVERSE = r"""
 %(finish)s
 """
 _KA = repr(float(wp.float32(FILTER_KAPPA * (_U32 + _U64)))) + "f"
-#: Slots of the second pass, for the pixels the first one's two overflow.
-FILTER_SLOTS = 8
+#: Slots of the second pass, for the pixels the first one's two overflow: as many as the pixel's
+#: output buffers hold until the second launch writes them (face two, depth one, bary three).
+FILTER_SLOTS = 6
 #: The first pass: two slots in registers; returns (slot 0, slot 1, overflow, limit bits).
 _TRAVERSE2 = _FILTER_TRAVERSE % {"ka": _KA, "decl": """\
     int c0 = -1, c1 = -1;
@@ -919,22 +895,49 @@ def float_bits(x: int) -> wp.float32:
 
 
 @wp.func_native("""
-#if defined(__CUDA_ARCH__)
-    asm volatile("" : "+r"(x));
-#endif
-    return x;
+    union { float f; int i; } m;
+    m.f = x;
+    return m.i;
 """)
-def opaque(x: int) -> int:
-    """x, hidden from the CUDA compiler: what is computed from it is not merged with the same
-    computation earlier in the kernel, so that computation's inputs need not stay live."""
+def int_bits(x: wp.float32) -> int:
+    """The bits of float32 x (``float_bits``'s inverse)."""
     ...
 
 
 @wp.func
-def ray_length(D: wp.vec3d) -> wp.float64:
-    """|D| without overflow or underflow (the largest component times the unit vector's length)."""
-    m = wp.max(wp.max(wp.abs(D[0]), wp.abs(D[1])), wp.abs(D[2]))
-    return m * wp.length(D / m)
+def filter_ray(O: wp.vec3d, D: wp.vec3d, s0: wp.float64, s1: wp.float64, centre: wp.vec3d):
+    """(org, e, rcp, kb, maxd, m32, lim) of the float32 filter (``_FILTER_TRAVERSE``) for ray
+    O + s D, s in (s0, s1): start point relative to the centre, unit direction, its reciprocal, the
+    ray's share of the error bound, the initial limit, the margin, and the limit for certain hits."""
+    start = (O + s0 * D) - centre  # BVH boxes are relative to the centre
+    org = wp.vec3f(wp.float32(start[0]), wp.float32(start[1]), wp.float32(start[2]))
+    nd = ray_length(D)
+    e = wp.vec3f(wp.float32(D[0] / nd), wp.float32(D[1] / nd), wp.float32(D[2] / nd))
+    rcp = wp.vec3f(wp.float32(1.0) / e[0], wp.float32(1.0) / e[1], wp.float32(1.0) / e[2])
+    margin = wp.float64(1e-5) * (ONE + wp.abs(s0) + wp.abs(s1))
+    maxd = wp.float32(((s1 - s0) + margin) * nd)
+    m32 = wp.float32(margin * nd)
+    lim = maxd - wp.float32(2.0) * m32
+    # the ray's share of the filter's bound: the float32 start point, and float64 rounding of the
+    # start point and of the float64 test (world magnitudes)
+    world = (((wp.abs(O[0]) + wp.abs(O[1])) + wp.abs(O[2])) + ((wp.abs(centre[0]) + wp.abs(centre[1])) + wp.abs(centre[2]))
+             + wp.abs(s0) * ((wp.abs(D[0]) + wp.abs(D[1])) + wp.abs(D[2]))
+             + ((wp.abs(start[0]) + wp.abs(start[1])) + wp.abs(start[2])))
+    no = (wp.abs(org[0]) + wp.abs(org[1])) + wp.abs(org[2])
+    kb = wp.float32(FILTER_KAPPA) * (wp.float32(_U32) * no + wp.float32(wp.float64(4.0 * _U64) * world))
+    return org, e, rcp, kb, maxd, m32, lim
+
+
+@wp.func
+def slots_key(c0: int, c1: int) -> wp.int64:
+    """The filter's two slots (items, -1 for none) packed in one non-negative int64 (0: none)."""
+    return wp.int64(c0 + 1) | (wp.int64(c1 + 1) << wp.int64(32))
+
+
+@wp.func
+def slot(k: wp.int64, j: int) -> int:
+    """Slot j (0 or 1) of ``slots_key``'s packed k: an item, or -1."""
+    return int((k >> wp.int64(32 * j)) & wp.int64(0xFFFFFFFF)) - 1
 
 
 @wp.func
@@ -953,75 +956,105 @@ def resolve(O: wp.vec3d, D: wp.vec3d, rows: wp.array2d(dtype=wp.float64), items:
     return best, hb
 
 
+@wp.func
+def wide_slot(k: wp.int64, i: int, depth: wp.array(dtype=wp.float32), bary: wp.array2d(dtype=wp.float32),
+              j: int) -> int:
+    """Slot j of the FILTER_SLOTS the first launch left in pixel i's buffers (face k, depth, bary)."""
+    if j < 2:
+        return slot(~k, j)
+    if j == 2:
+        return int_bits(depth[i])
+    return int_bits(bary[i, j - 3])
+
+
 def _make_raycast_filtered(ray, Params, **options):
-    # The float32 traversal (filter_traverse) keeps no float64 state: the ray is computed again
-    # after it (from opaque inputs), for the float64 tests of its at most two possible hits; the
-    # winner's test gives the barycentrics. A pixel with more possible hits is traversed again with
-    # FILTER_SLOTS slots within the limit reached; beyond that it is listed for the exact caster's
-    # redo launch (face REDO, depth its limit).
+    # The first of the filtered caster's two launches: the float32 traversal alone, so that the
+    # kernel holds no float64 state through it and runs at a low register cap.
     pixel_ray = _pixel_ray(ray, Params)
 
     @wp.kernel(enable_backward=False, **options)
-    def raycast_filtered(rows: wp.array2d(dtype=wp.float64), items: wp.array(dtype=wp.int32), bvh: wp.uint64,
-                         rows32: wp.array(dtype=wp.vec4f), cams: wp.array(dtype=Params),
+    def raycast_filtered(bvh: wp.uint64, rows32: wp.array(dtype=wp.vec4f), cams: wp.array(dtype=Params),
                          span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d, box_hi: wp.vec3d,
-                         centre: wp.vec3d, width: int, height: int, near: wp.float64, far: wp.float64,
-                         lo: wp.float64, hi: wp.float64, cull: int, tiles: wp.vec4i, t0: int, task: int,
-                         redo_list: wp.array(dtype=wp.int32), redo_count: wp.array(dtype=wp.int32),
+                         centre: wp.vec3d, width: int, height: int, cull: int, tiles: wp.vec4i, t0: int,
                          depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
                          bary: wp.array2d(dtype=wp.float32)):
-        """One ray per pixel centre: the float32-filtered traversal, then float64 tests of its hits;
-        the pixels it cannot settle go to redo_list[t0 + k], k counted in redo_count[task] (one
-        counter a CPU thread's launch: CPU atomics are not atomic across threads)."""
+        """One ray per pixel centre: the float32-filtered traversal; the pixel's possible hits left
+        in its buffers for the second launch (``REDO``)."""
         p = tile_pixel(wp.tid() + t0, tiles, width, height)
         if p[1] < 0:
             return
         ci = p[0]
         i = (ci * height + p[1]) * width + p[2]
         O, D = pixel_ray(cams[ci], p[2], p[1])
-        best = EMPTY
-        hb = wp.vec4d(ZERO, ZERO, ZERO, ZERO)
+        k = wp.int64(0)
         s0, s1, cast = clipped_span(O, D, span[ci, 0], span[ci, 1], box_lo, box_hi)
         if cast:
-            start = (O + s0 * D) - centre  # BVH boxes are relative to the centre
-            org = wp.vec3f(wp.float32(start[0]), wp.float32(start[1]), wp.float32(start[2]))
-            nd = ray_length(D)
-            e = wp.vec3f(wp.float32(D[0] / nd), wp.float32(D[1] / nd), wp.float32(D[2] / nd))
-            rcp = wp.vec3f(wp.float32(1.0) / e[0], wp.float32(1.0) / e[1], wp.float32(1.0) / e[2])
-            margin = wp.float64(1e-5) * (ONE + wp.abs(s0) + wp.abs(s1))
-            maxd = wp.float32(((s1 - s0) + margin) * nd)
-            m32 = wp.float32(margin * nd)
-            lim = maxd - wp.float32(2.0) * m32
-            # the ray's share of the filter's bound: the float32 start point, and float64 rounding
-            # of the start point and of the float64 test (world magnitudes)
-            world = (((wp.abs(O[0]) + wp.abs(O[1])) + wp.abs(O[2])) + ((wp.abs(centre[0]) + wp.abs(centre[1])) + wp.abs(centre[2]))
-                     + wp.abs(s0) * ((wp.abs(D[0]) + wp.abs(D[1])) + wp.abs(D[2]))
-                     + ((wp.abs(start[0]) + wp.abs(start[1])) + wp.abs(start[2])))
-            no = (wp.abs(org[0]) + wp.abs(org[1])) + wp.abs(org[2])
-            kb = wp.float32(FILTER_KAPPA) * (wp.float32(_U32) * no + wp.float32(wp.float64(4.0 * _U64) * world))
+            org, e, rcp, kb, maxd, m32, lim = filter_ray(O, D, s0, s1, centre)
             c = filter_traverse(bvh, rows32, org, e, rcp, kb, cull, maxd, m32, lim)
-            cn = SlotsN()
-            n = int(0)
+            k = slots_key(c[0], c[1])
             if c[2] != 0:  # more possible hits than two: again with FILTER_SLOTS, within the limit
                 cn = filter_traverse_n(bvh, rows32, org, e, rcp, kb, cull, float_bits(c[3]), m32, lim)
-                if cn[FILTER_SLOTS] != 0:  # still more: the exact caster's redo launch
+                if cn[FILTER_SLOTS] != 0:  # still more
+                    k = REDO
                     depth[i] = float_bits(cn[FILTER_SLOTS + 1])
-                    face[i] = REDO
-                    redo_list[t0 + wp.atomic_add(redo_count, task, 1)] = i
-                    return
-                n = FILTER_SLOTS
-            O, D = pixel_ray(cams[opaque(ci)], opaque(p[2]), opaque(p[1]))
-            if n == 0:
-                for k in range(2):
-                    best, hb = resolve(O, D, rows, items, c[k], cull, lo, hi, near, far, best, hb)
-            else:
-                j = int(0)
-                while j < n:
-                    best, hb = resolve(O, D, rows, items, cn[j], cull, lo, hi, near, far, best, hb)
-                    j += 1
-        write_hit(i, best, wp.vec3d(hb[1], hb[2], hb[3]), depth, face, bary)
+                else:
+                    k = ~slots_key(cn[0], cn[1])
+                    depth[i] = float_bits(cn[2])
+                    for j in range(3):
+                        bary[i, j] = float_bits(cn[3 + j])
+        face[i] = k
 
     return raycast_filtered
+
+
+def _make_raycast(ray, Params, finish=False, **options):
+    # rows[r] is BVH item r's primitive, face items[r]; the winner's barycentrics are recomputed
+    # after the traversal (same test, same numbers) so the loop carries one key. finish: the
+    # filtered caster's second launch (float64 tests of the possible hits the first left in the
+    # pixel's buffers, ``REDO``); otherwise the exact caster (every pixel traversed).
+    pixel_ray = _pixel_ray(ray, Params)
+
+    @wp.kernel(enable_backward=False, name="raycast_resolve" if finish else "raycast", **options)
+    def raycast(rows: wp.array2d(dtype=wp.float64), items: wp.array(dtype=wp.int32), bvh: wp.uint64,
+                cams: wp.array(dtype=Params), span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d,
+                box_hi: wp.vec3d, centre: wp.vec3d, width: int, height: int, near: wp.float64,
+                far: wp.float64, lo: wp.float64, hi: wp.float64, cull: int, tiles: wp.vec4i, t0: int,
+                depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
+                bary: wp.array2d(dtype=wp.float32)):
+        """One ray per pixel centre (thread t0 + tid: ``tile_pixel``); the nearest exact float64 hit."""
+        p = tile_pixel(wp.tid() + t0, tiles, width, height)
+        if p[1] < 0:
+            return
+        ci = p[0]
+        i = (ci * height + p[1]) * width + p[2]
+        k = REDO
+        if wp.static(finish):
+            k = face[i]
+        best = EMPTY
+        hb = wp.vec4d(ZERO, ZERO, ZERO, ZERO)
+        if k != wp.int64(0):
+            O, D = pixel_ray(cams[ci], p[2], p[1])
+            if k > wp.int64(0):
+                for j in range(2):
+                    best, hb = resolve(O, D, rows, items, slot(k, j), cull, lo, hi, near, far, best, hb)
+            elif k != REDO:
+                j = int(0)
+                while j < FILTER_SLOTS:
+                    best, hb = resolve(O, D, rows, items, wide_slot(k, i, depth, bary, j), cull, lo, hi, near,
+                                       far, best, hb)
+                    j += 1
+            else:  # traversed exactly (within the limit the first launch reached)
+                limit = wp.float32(wp.inf)
+                if wp.static(finish):
+                    limit = depth[i]
+                s0, s1, cast = clipped_span(O, D, span[ci, 0], span[ci, 1], box_lo, box_hi)
+                if cast:
+                    best, won = exact_cast(O, D, rows, items, bvh, s0, s1, centre, near, far, lo, hi, cull, limit)
+                    if won >= 0:
+                        hb = row_hit(O, D, rows, won, cull)
+        write_hit(i, best, wp.vec3d(hb[1], hb[2], hb[3]), depth, face, bary)
+
+    return raycast
 
 
 #: The ray casters have a module of their own, compiled for blocks of RAYCAST_BLOCK_DIM threads
@@ -1038,11 +1071,6 @@ RAYCAST_MAX_REGISTERS = 80
 #: 0.95 ms in row-major order, 0.81 ms in 8 x 4 tiles; 2-core CPU, 10^5 faces at 640 x 480, both
 #: in one process: 110-111 ms, 104-105 ms). None: row-major order.
 RAYCAST_TILE = (8, 4)
-#: The exact caster's redo launch (the pixels the filtered caster left, usually none) runs on at
-#: most this many blocks per SM, each thread striding over the list (Warp's grid-stride loop):
-#: a launch of one block per 128 pixels, each thread reading the count and leaving, took 0.016 ms
-#: on an H100 at 1920 x 1080 with nothing to redo.
-RAYCAST_REDO_BLOCKS_PER_SM = 6
 RAYCAST_MODULE = "camkernels.kernels.raycast"
 wp.set_module_options({"fuse_fp": False, "block_dim": RAYCAST_BLOCK_DIM}, module=RAYCAST_MODULE)
 _RAYCAST_OPTIONS = {"module": RAYCAST_MODULE, "cuda_max_registers": RAYCAST_MAX_REGISTERS}
@@ -1050,13 +1078,24 @@ RAYCAST = {
     "stage": _make_raycast(ray_from_stage, RayStage, **_RAYCAST_OPTIONS),
     "projective_at_infinity": _make_raycast(ray_at_infinity, InfRays, **_RAYCAST_OPTIONS),
 }
-#: The filtered casters (triangle meshes, every device; ``camkernels.mesh.RAY_FILTER``), same module,
-#: at most RAYCAST_FILTERED_MAX_REGISTERS registers a thread.
-RAYCAST_FILTERED_MAX_REGISTERS = 64
+#: The filtered casters (triangle meshes, every device; ``camkernels.mesh.RAY_FILTER``), same module:
+#: the float32 traversal at most RAYCAST_FILTERED_MAX_REGISTERS registers a thread, then its
+#: float64 tests (RAYCAST_RESOLVE, which contain the exact traversal for the pixels left over) at
+#: most RAYCAST_RESOLVE_MAX_REGISTERS. On an H200, 10^6 faces at 1920 x 1080 (bench/tuning.py,
+#: each cap with the other launch at 64 / 80): traversal at 48 / 56 / 64 / 72 registers 0.557 /
+#: 0.543 / 0.558 / 0.564 ms for both launches; tests at 48 / 64 / 80 / 96: 0.576 / 0.549 / 0.558 /
+#: 0.565 ms.
+RAYCAST_FILTERED_MAX_REGISTERS = 56
+RAYCAST_RESOLVE_MAX_REGISTERS = 64
 _FILTERED_OPTIONS = {"module": RAYCAST_MODULE, "cuda_max_registers": RAYCAST_FILTERED_MAX_REGISTERS}
+_RESOLVE_OPTIONS = {"module": RAYCAST_MODULE, "cuda_max_registers": RAYCAST_RESOLVE_MAX_REGISTERS}
 RAYCAST_FILTERED = {
     "stage": _make_raycast_filtered(ray_from_stage, RayStage, **_FILTERED_OPTIONS),
     "projective_at_infinity": _make_raycast_filtered(ray_at_infinity, InfRays, **_FILTERED_OPTIONS),
+}
+RAYCAST_RESOLVE = {
+    "stage": _make_raycast(ray_from_stage, RayStage, finish=True, **_RESOLVE_OPTIONS),
+    "projective_at_infinity": _make_raycast(ray_at_infinity, InfRays, finish=True, **_RESOLVE_OPTIONS),
 }
 
 

@@ -120,7 +120,9 @@ def test_mesh_split_over_threads_equal_one_thread(splits, monkeypatch, model, me
         (V, F), h = ck.scenes.default_polygon_2d(), None
     got = ck.render_mesh(V, F, cam, W, h, method=method, device="cpu")
     assert max(splits) == 3
-    assert ("share" if method == "raster" else ("curvecast" if model == "ParaPerspective" else "raycast")) in splits.names
+    launched = {"share"} if method == "raster" else {"curvecast"} if model == "ParaPerspective" else (
+        {"raycast"} if model == "LineCamera" or not ck.mesh.RAY_FILTER["cpu"] else {"raycast_filtered", "raycast_resolve"})
+    assert launched <= splits.names
     want = one_thread(monkeypatch, lambda: ck.render_mesh(V, F, cam, W, h, method=method,
                                                           device="cpu"))
     assert_identical(got, want)

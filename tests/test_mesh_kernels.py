@@ -536,24 +536,27 @@ def test_ray_caster_far_from_the_world_origin(device):
 
 
 def _filtered_only(dm, cam, W, H, device):
-    """The filtered caster's own output (no redo launch): face REDO where it left the pixel."""
-    args = ck._render_args.render_args(cam, W, H)
+    """The filtered caster's first launch alone: face holds each pixel's two possible hits
+    (``slots_key``, >= 0), the first two of FILTER_SLOTS (its complement), or REDO for more."""
     which, params = ck.mesh._ray_params([cam], device)
-    bvh, items = dm.bvh()
+    bvh, _ = dm.bvh()
     box = ck.mesh._ray_box(dm)
-    span = ck.mesh._ray_spans(dm, [cam], args, False)
+    span = ck.mesh._ray_spans(dm, [cam], ck._render_args.render_args(cam, W, H), False)
     tiles, total = ck.mesh._ray_tiles(1, W, H)
-    lo, hi = cam.depth_domain
     out = (wp.zeros(W * H, dtype=wp.float32, device=device), wp.zeros(W * H, dtype=wp.int64, device=device),
            wp.zeros((W * H, 3), dtype=wp.float32, device=device))
-    redo_list, redo_count = wp.zeros(W * H, dtype=wp.int32, device=device), wp.zeros(1, dtype=wp.int32, device=device)
     wp.launch(km.RAYCAST_FILTERED[which], dim=total, device=device,
-              inputs=[dm.rows(), items, wp.uint64(bvh.id), dm.rows32(), params, span, box[0], box[1], box[2],
-                      W, H, args.near, args.far, lo, hi, 0, tiles, 0, 0, redo_list, redo_count, *out])
-    face = out[1].numpy().reshape(H, W)
-    n = int(redo_count.numpy()[0])
-    np.testing.assert_array_equal(np.sort(redo_list.numpy()[:n]), np.flatnonzero(face.ravel() == -2))
-    return face
+              inputs=[wp.uint64(bvh.id), dm.rows32(), params, span, box[0], box[1], box[2], W, H, 0, tiles, 0, *out])
+    return out[1].numpy().reshape(H, W)
+
+
+#: The first launch's face value of a pixel it leaves to the exact traversal (``km.REDO``).
+REDO = -2 ** 63
+
+
+def _slots(k):
+    """The two BVH items (-1: none) packed in the filtered caster's face values k >= 0."""
+    return (k & 0xFFFFFFFF) - 1, (k >> 32) - 1
 
 
 @pytest.mark.parametrize("device", RAY_DEVICES)
@@ -561,21 +564,44 @@ def _filtered_only(dm, cam, W, H, device):
 def test_filtered_ray_caster_leaves_crowded_pixels_to_the_exact_one(device, copies):
     """Coincident copies of a mesh (exact depth ties: every copy a possible hit): three overflow
     the first pass's two slots and fit the second pass's FILTER_SLOTS; more than FILTER_SLOTS are
-    left to the exact caster (REDO). Either way the buffers equal the reference's, ties to the
-    lowest face; and a soup of overlapping triangles."""
+    cast exactly. Either way the buffers equal the reference's, ties to the lowest face; and
+    a soup of overlapping triangles."""
     V0, F0 = ck.scenes.default_mesh()
     V = np.concatenate([V0] * copies)
     F = np.concatenate([F0 + k * len(V0) for k in range(copies)])
     cam = ck.scenes.default_cameras(32, 24)["Pinhole"]
     dm = ck.prepare_mesh(V, F, device=device)
-    left = (_filtered_only(dm, cam, 32, 24, device) == -2).sum()  # REDO
-    assert left > 100 if copies > km.FILTER_SLOTS else left == 0
+    first = _filtered_only(dm, cam, 32, 24, device)
     got, want, amb = assert_mesh_matches(V, F, cam, 32, 24, device, "raycast")
+    # every hit pixel has copies possible hits: more than the first pass's two slots; up to
+    # FILTER_SLOTS are kept for the second launch, more are left to the exact traversal (REDO)
+    np.testing.assert_array_equal(first < 0, want.face >= 0)
+    np.testing.assert_array_equal(first == REDO, (want.face >= 0) & (copies > km.FILTER_SLOTS))
     assert (want.face >= 0).sum() > 100
     assert (got.face[~amb & (want.face >= 0)] < len(F0)).all()  # the first copy wins every tie
     rng = np.random.default_rng(5)
     Vs, Fs = rng.uniform(-1, 1, (300, 3)), rng.integers(0, 300, (400, 3))
     assert_mesh_matches(Vs, Fs, cam, 32, 24, device, "raycast")
+
+
+@pytest.mark.parametrize("device", RAY_DEVICES)
+def test_filtered_ray_caster_slots_hold_the_owner(device):
+    """The first launch's two slots hold each hit pixel's owner (the float32 filter never drops
+    it), and empty slots are empty pixels; the mesh seen from outside and from inside."""
+    V, F = ck.scenes.default_mesh()
+    dm = ck.prepare_mesh(V, F, device=device)
+    _, items = dm.bvh()
+    items = items.numpy()
+    inside = ck.Pinhole.from_intrinsics(f=20.0, cx=16, cy=12, R=np.eye(3), t=-V.mean(0))
+    for cam in (ck.scenes.default_cameras(32, 24)["Pinhole"], inside):
+        first = _filtered_only(dm, cam, 32, 24, device)
+        want = ck.reference.render_mesh(V, F, cam, 32, 24)
+        assert (first >= 0).all() and (want.face >= 0).sum() > 100
+        s0, s1 = _slots(first)
+        owners = np.where(s0 >= 0, items[s0], -1), np.where(s1 >= 0, items[s1], -1)
+        hit = want.face >= 0
+        assert ((owners[0] == want.face) | (owners[1] == want.face))[hit].all()
+        assert (first[~hit] == 0).sum() > 0 and (first[hit] != 0).all()
 
 
 @pytest.mark.parametrize("device", RAY_DEVICES)
