@@ -320,6 +320,10 @@ def render_mesh(vertices: Any, faces: Any, camera: Any, width: int, height: int 
         raise ValueError(f"a {type(cams[0]).__name__} needs a {cams[0].world_dim}D mesh, got {mesh.world_dim}D")
     if len(cams) * len(mesh.faces) > 2**31 - 1:
         raise ValueError("cameras x faces must be < 2**31: render the batch in parts")
+    shape = args.shape(with_k=False)
+    if not as_numpy:  # Warp results whose strides Warp cannot hold: refused before any work
+        _arrays.check_output(shape, 8, "render_mesh")
+        _arrays.check_output(shape + (mesh.world_dim,), 4, "render_mesh")
     wp = _arrays.warp()
     dev = mesh.device
     m, H, W = len(cams), args.height, args.width
@@ -336,7 +340,6 @@ def render_mesh(vertices: Any, faces: Any, camera: Any, width: int, height: int 
             _curvecast(mesh, cam, args, bool(cull_backfaces), empty_mesh, depth[sl], face[sl], bary[sl])
     else:
         _raycast(mesh, cams, args, bool(cull_backfaces), empty_mesh, depth, face, bary)
-    shape = args.shape(with_k=False)
     return MeshBuffers(depth=_arrays.finish(depth, shape, as_numpy),
                        face=_arrays.finish(face, shape, as_numpy),
                        bary=_arrays.finish(bary, shape + (mesh.world_dim,), as_numpy))

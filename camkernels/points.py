@@ -252,35 +252,33 @@ def project_points(points: Any, camera: Any, *, near: float | None = None,
     c = 1 if line else 2
     uv_shape = (n,) if line else (n, 2)
     lead = (m,) if batched else ()
-    if not _per_camera(m, n, c):
-        uv = wp.empty((m, n, c), dtype=wp.float64, device=dev)
-        depth = wp.empty((m, n), dtype=wp.float64, device=dev)
-        valid = wp.empty((m, n), dtype=wp.bool, device=dev)
-        _project(pts, order, cams[0].kind, _camera_array(cams, dev), m, lo, hi, uv, depth, valid,
-                 dev)
-        return Projection(uv=_arrays.finish(uv, lead + uv_shape, as_numpy),
-                          depth=_arrays.finish(depth, lead + (n,), as_numpy),
-                          valid=_arrays.finish(valid, lead + (n,), as_numpy))
-    # The batch's (M, N, c) outputs would have a leading stride Warp cannot hold: one launch per
-    # camera into (N, c) arrays, handed to the kernel as a batch of one (leading stride 0).
-    if batched and not as_numpy:
-        raise ValueError(
-            f"project_points: {m} cameras x {n} points give Warp outputs of shape "
-            f"{(m,) + uv_shape} with a leading stride of {n * c * 8} bytes, and Warp cannot index "
-            "2**31 bytes or more (its strides are int32): pass as_numpy=True, or one camera per "
-            "call (not in a list)")
-    if not as_numpy:  # one camera: (N, c) Warp arrays
-        uv = wp.empty((n, c), dtype=wp.float64, device=dev)
-        depth = wp.empty(n, dtype=wp.float64, device=dev)
-        valid = wp.empty(n, dtype=wp.bool, device=dev)
-        _project(pts, order, cams[0].kind, _camera_array(cams, dev), 1, lo, hi,
-                 _arrays.leading_one(uv), _arrays.leading_one(depth), _arrays.leading_one(valid),
-                 dev)
-        return Projection(uv=_arrays.finish(uv, uv_shape, False),
-                          depth=_arrays.finish(depth, (n,), False),
-                          valid=_arrays.finish(valid, (n,), False))
+    if batched and _per_camera(m, n, c):
+        if not as_numpy:
+            raise ValueError(
+                f"project_points: {m} cameras x {n} points give Warp outputs of shape "
+                f"{(m,) + uv_shape} with a leading stride of {n * c * 8} bytes, and Warp cannot index "
+                "2**31 bytes or more (its strides are int32): pass as_numpy=True, or one camera per "
+                "call (not in a list)")
+        return _project_each(pts, order, cams, lo, hi, uv_shape, dev)
+    # one launch: a batch's (M, N, c) outputs, or one camera's (N, c) ones handed to the kernel as a
+    # batch of one (leading stride 0, so that any N fits)
+    outs = [wp.empty(lead + (n, c), dtype=wp.float64, device=dev), wp.empty(lead + (n,), dtype=wp.float64, device=dev),
+            wp.empty(lead + (n,), dtype=wp.bool, device=dev)]
+    _project(pts, order, cams[0].kind, _camera_array(cams, dev), m, lo, hi,
+             *(outs if batched else [_arrays.leading_one(o) for o in outs]), dev)
+    return Projection(uv=_arrays.finish(outs[0], lead + uv_shape, as_numpy),
+                      depth=_arrays.finish(outs[1], lead + (n,), as_numpy),
+                      valid=_arrays.finish(outs[2], lead + (n,), as_numpy))
+
+
+def _project_each(pts, order, cams, lo: float, hi: float, uv_shape: tuple[int, ...], dev: str) -> Projection:
+    """``project_points`` of a batch whose (M, N, c) Warp outputs Warp cannot index: one launch
+    per camera into the numpy results (on a GPU through one camera's buffers)."""
+    wp = _arrays.warp()
     if isinstance(pts, np.ndarray):  # uploaded once for all the cameras (shared on the CPU)
-        pts = _arrays.rows(pts, 0, n, dev)
+        pts = _arrays.rows(pts, 0, len(pts), dev)
+    m, n = len(cams), uv_shape[0]
+    c = 1 if len(uv_shape) == 1 else 2
     host = [np.empty((m, n, c)), np.empty((m, n)), np.empty((m, n), dtype=np.bool_)]
     dtypes = (wp.float64, wp.float64, wp.bool)
     on_cpu = dev.startswith("cpu")
@@ -298,14 +296,14 @@ def project_points(points: Any, camera: Any, *, near: float | None = None,
                 wp.copy(v, o)
     wp.synchronize_device(dev)
     uv, depth, valid = host
-    res = [uv.reshape(lead + uv_shape), depth.reshape(lead + (n,)), valid.reshape(lead + (n,))]
+    res = [uv.reshape((m,) + uv_shape), depth, valid]
     for r in res:
         r.setflags(write=False)
     return Projection(*res)
 
 
 def _per_camera(m: int, n: int, c: int) -> bool:
-    """Whether project_points launches camera by camera: the batch's (m, n, c) float64 uv, its
+    """Whether project_points launches a batch camera by camera: its (m, n, c) float64 uv, the
     widest output (depth (m, n) float64, valid (m, n) bool), has a stride Warp cannot hold."""
     return not _arrays.fits((m, n, c), 8)
 

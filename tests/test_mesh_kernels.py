@@ -373,6 +373,10 @@ def test_batch_size_guards():
     cam = ck.Pinhole.from_intrinsics(f=1)
     with pytest.raises(ValueError, match="2\\*\\*31 pixels"):
         ck.render_mesh(np.eye(3), np.array([[0, 1, 2]]), [cam] * 300, 4096, 2048)
+    # Warp results of two 16384 x 11000 images: 3.6e8 pixels fit, but bary's per-camera stride
+    # (2.2e9 bytes) does not fit Warp's int32 strides: refused before 8.6 GB are allocated
+    with pytest.raises(ValueError, match="render_mesh: a Warp array of shape \\(2, 11000, 16384, 3\\)"):
+        ck.render_mesh(np.eye(3), np.array([[0, 1, 2]]), [cam] * 2, 16384, 11000, as_numpy=False)
 
 
 @pytest.mark.parametrize("device", RAY_DEVICES)
