@@ -115,6 +115,60 @@ def filtered_variants() -> dict:
     return out
 
 
+#: Parts of the float64 launch timed alone, after the library's first launch (not the library's
+#: buffers: ``identical`` is False for them): "floor" reads each pixel's slots and writes the
+#: empty values, "rows" also loads the float64 rows of its two slots, "two" tests the two-slot
+#: pixels in float64 as the library does, without the code for pixels with more.
+RESOLVE_PARTS = ("floor", "rows", "two")
+
+
+def resolve_parts() -> dict:
+    """One kernel per RESOLVE_PARTS entry (the float64 launch's signature), a module each."""
+    import warp as wp
+
+    from camkernels.kernels import mesh as km
+
+    pixel_ray = km._pixel_ray(km.ray_from_stage, km.RayStage)
+
+    def make(part):
+        @wp.kernel(enable_backward=False, module="unique", name=f"raycast_resolve_{part}",
+                   cuda_max_registers=km.RAYCAST_RESOLVE_MAX_REGISTERS,
+                   module_options={"fuse_fp": False, "block_dim": km.RAYCAST_BLOCK_DIM})
+        def ablation(rows: wp.array2d(dtype=wp.float64), items: wp.array(dtype=wp.int32), bvh: wp.uint64,
+                     cams: wp.array(dtype=km.RayStage), span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d,
+                     box_hi: wp.vec3d, centre: wp.vec3d, width: int, height: int, near: wp.float64,
+                     far: wp.float64, lo: wp.float64, hi: wp.float64, cull: int, tiles: wp.vec4i, t0: int,
+                     depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
+                     bary: wp.array2d(dtype=wp.float32)):
+            """A part of the float64 launch (RESOLVE_PARTS)."""
+            p = km.tile_pixel(wp.tid() + t0, tiles, width, height)
+            if p[1] < 0:
+                return
+            ci = p[0]
+            i = (ci * height + p[1]) * width + p[2]
+            k = face[i]
+            best = wp.int64(km.EMPTY)
+            hb = wp.vec4d(km.ZERO, km.ZERO, km.ZERO, km.ZERO)
+            if k > wp.int64(0):
+                if wp.static(part == "rows"):
+                    t = km.ZERO
+                    for j in range(2):
+                        r = km.slot(k, j)
+                        if r >= 0:
+                            for c in range(9):
+                                t += rows[r, c]
+                    best = km.hit_key(t, 0)
+                if wp.static(part == "two"):
+                    O, D = pixel_ray(cams[ci], p[2], p[1])
+                    for j in range(2):
+                        best, hb = km.resolve(O, D, rows, items, km.slot(k, j), cull, lo, hi, near, far, best, hb)
+            km.write_hit(i, best, wp.vec3d(hb[1], hb[2], hb[3]), depth, face, bary)
+
+        return ablation
+
+    return {part: make(part) for part in RESOLVE_PARTS}
+
+
 def build_ms(fn, sync) -> tuple:
     """(fn(), wall ms of the call with the device synchronised before and after)."""
     sync()
@@ -229,7 +283,7 @@ def tune_raycast(a, dev, sync, rows) -> None:
     first = out[1].numpy()
     two = ((first & 0xFFFFFFFF) > 0) & ((first >> 32) > 0) & (first > 0)
     kinds = {"none": int((first == 0).sum()), "two": int(two.sum()), "one": int(((first > 0) & ~two).sum()),
-             "wide": int(((first < 0) & (first != -2**63)).sum()), "redo": int((first == -2**63).sum())}  # REDO
+             "wide": int(((first < 0) & (first != km.REDO.value)).sum()), "redo": int((first == km.REDO.value).sum())}
     print(f"first launch's pixels: {kinds}", flush=True)
     rows.append({"variant": "first_launch_pixels", **kinds})
     for (stage, regs), kern in variants.items():
@@ -240,6 +294,12 @@ def tune_raycast(a, dev, sync, rows) -> None:
             wp.launch(two["resolve"], dim=total, device=dev, inputs=rinputs, **block)
 
         record(("library_filtered", stage, regs), both, out)
+    for part, kern in resolve_parts().items():  # the float64 launch's parts (after the first launch)
+        def parts(kern=kern):
+            wp.launch(lib["filter"], dim=total, device=dev, inputs=finputs, **block)
+            wp.launch(kern, dim=total, device=dev, inputs=rinputs, **block)
+
+        record(("library_filtered", "resolve_part", part), parts, out)
     for key, kern in raycast_variants().items():
         runs = []
         if key[0] == "library":

@@ -679,8 +679,9 @@ _U64 = 2.0 ** -53
 #: Marks, in ``face``, a pixel the filtered caster's first launch leaves to the exact traversal
 #: (more possible hits than FILTER_SLOTS; ``depth`` then holds its limit along the unit
 #: direction). Its other values: two slots (``slots_key``, >= 0), or FILTER_SLOTS of them (the
-#: complement of a ``slots_key``, then ``depth`` and ``bary``'s bits, ``wide_slot``).
-REDO = wp.constant(wp.int64(-9223372036854775807 - 1))
+#: complement of a ``slots_key``, then ``depth`` and ``bary``'s bits, ``wide_slot``). -2^62 is
+#: neither: its complement's low half, 2^32 - 1, is no slot + 1 (items < 2^31).
+REDO = wp.constant(wp.int64(-(2**62)))
 
 # The filtered traversal, in C++ over Warp's own BVH (``wp.Bvh``: nodes as two packed halves,
 # leaves as ranges of ``primitive_indices``): nearest child first, a stack of packed nodes, every

@@ -554,8 +554,8 @@ def _filtered_only(dm, cam, W, H, device):
     return out[1].numpy().reshape(H, W)
 
 
-#: The first launch's face value of a pixel it leaves to the exact traversal (``km.REDO``).
-REDO = -2 ** 63
+#: The first launch's face value of a pixel it leaves to the exact traversal.
+REDO = int(km.REDO.value)
 
 
 def _slots(k):
@@ -592,6 +592,7 @@ def test_filtered_ray_caster_leaves_crowded_pixels_to_the_exact_one(device, copi
 def test_filtered_ray_caster_slots_hold_the_owner(device):
     """The first launch's two slots hold each hit pixel's owner (the float32 filter never drops
     it), and empty slots are empty pixels; the mesh seen from outside and from inside."""
+    assert REDO < 0 and (~REDO & 0xFFFFFFFF) > 2**31  # neither a slots key nor its complement
     V, F = ck.scenes.default_mesh()
     dm = ck.prepare_mesh(V, F, device=device)
     _, items = dm.bvh()
