@@ -129,6 +129,28 @@ def test_mesh_split_over_threads_equal_one_thread(splits, monkeypatch, model, me
     assert (got.face >= 0).sum() > (10 if model == "LineCamera" else 20)
 
 
+@pytest.mark.parametrize("copies", [3, 8])
+def test_crowded_ray_cast_batch_split_over_threads(splits, monkeypatch, copies):
+    """Coincident copies of the mesh (3: FILTER_SLOTS slots kept in the pixel's buffers between
+    the filtered caster's launches; 8: more, cast exactly) in a batch of two cameras whose
+    threads' ranges cross the camera boundary: equal to one thread, and each camera to its own
+    render."""
+    V0, F0 = ck.scenes.default_mesh()
+    V = np.concatenate([V0] * copies)
+    F = np.concatenate([F0 + k * len(V0) for k in range(copies)])
+    cams = [ck.scenes.default_cameras(W, H)["Pinhole"], ck.scenes.default_cameras(W, H)["ProjectiveCamera"]]
+    got = ck.render_mesh(V, F, cams, W, H, method="raycast", device="cpu")
+    assert max(splits) == 3
+    want = one_thread(monkeypatch, lambda: ck.render_mesh(V, F, cams, W, H, method="raycast", device="cpu"))
+    assert_identical(got, want)
+    for c, cam in enumerate(cams):
+        alone = one_thread(monkeypatch, lambda: ck.render_mesh(V, F, cam, W, H, method="raycast",  # noqa: B023
+                                                               device="cpu"))
+        for name in ("depth", "face", "bary"):
+            assert getattr(got, name)[c].tobytes() == getattr(alone, name).tobytes(), (c, name)
+        assert (alone.face >= 0).sum() > 50 and (alone.face < len(F0)).all()
+
+
 def test_thread_count_from_the_environment(monkeypatch):
     monkeypatch.setenv("CAMKERNELS_CPU_THREADS", "5")
     assert _cpu.threads() == 5
