@@ -479,10 +479,10 @@ def _raycast(mesh: DeviceMesh, cams, args, cull, empty_mesh, depth, face, bary) 
     geo = [params, span_arr, box[0], box[1], box[2], W, H]
     _cpu.run([partial(wp.launch, filtered, dim=b - a, inputs=[wp.uint64(bvh_id), rows32, *geo, int(cull), tiles,
                                                                a, depth, face, bary],
-                      device=dev, **block) for a, b in ranges], [exact.module], dev)
+                      device=dev, **block) for a, b in ranges], [filtered.module], dev)
     _cpu.run([partial(wp.launch, resolve, dim=b - a, inputs=[rows, items, wp.uint64(bvh_id), *common, a,
                                                               depth, face, bary],
-                      device=dev, **block) for a, b in ranges], [exact.module], dev)
+                      device=dev, **block) for a, b in ranges], [resolve.module], dev)
 
 
 def _ray_spans(mesh: DeviceMesh, cams, args, empty_mesh: bool):

@@ -1022,7 +1022,8 @@ def _make_raycast(ray, Params, finish=False, **options):
                 far: wp.float64, lo: wp.float64, hi: wp.float64, cull: int, tiles: wp.vec4i, t0: int,
                 depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
                 bary: wp.array2d(dtype=wp.float32)):
-        """One ray per pixel centre (thread t0 + tid: ``tile_pixel``); the nearest exact float64 hit."""
+        """One ray per pixel centre (thread t0 + tid: ``tile_pixel``); the nearest exact float64 hit
+        (finish: among the possible hits the filtered caster left in the pixel's buffers)."""
         p = tile_pixel(wp.tid() + t0, tiles, width, height)
         if p[1] < 0:
             return
