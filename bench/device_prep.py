@@ -35,7 +35,7 @@ if "--tuning" in sys.argv:  # the ray caster variants of bench/tuning.py, one mo
     import points_probe  # noqa: E402
 
     kernels = list(tuning.raycast_variants().values()) + list(tuning.filtered_variants().values())
-    kernels += list(tuning.resolve_parts().values())
+    kernels += list(tuning.resolve_parts().values()) + list(tuning.first_launch_parts().values())
     kernels += list(tuning.curvecast_variants().values())
     for mod in [k.module for k in kernels] + [points_probe]:
         for path in wp.compile_aot_module(mod, arch=90, use_ptx=False):

@@ -41,7 +41,7 @@ if has raytime; then
   # the ray caster as committed against the exact caster and Warp's bare query (tuning.py), then
   # bench/mesh.py's per-kernel times of one library call
   timeout ${TUNE_LIMIT:-200} python3 bench/tuning.py raycast --device cuda:0 --repeats 15 \
-    --only "library_filtered|library_exact|bare', 128, 'sah', 1" --json "$OUT/tune_raytime.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/raytime.txt"
+    --only "library_filtered|library_exact|first_launch|bare', 128, 'sah', 1" --json "$OUT/tune_raytime.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/raytime.txt"
   timeout ${QUICK_LIMIT:-100} python3 bench/mesh.py --device cuda:0 --repeats 15 --reference-max 0 --faces 1000000 \
     --width 1920 --height 1080 --bvh sah --methods raycast --json "$OUT/mesh_raytime.json" 2>&1 | grep -v "^Module" | tee -a "$OUT/raytime.txt"
 fi

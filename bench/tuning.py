@@ -15,8 +15,6 @@ median wall time of a call. The variants are separate Warp modules, which ``pyth
 bench/device_prep.py --tuning`` compiles ahead of a visit. Not a test.
 """
 
-from __future__ import annotations
-
 import argparse
 import json
 import re
@@ -38,7 +36,9 @@ OWN_CAPS = [80, 96, 128]
 #: Register caps of the library's filtered caster's two launches (``kernels/mesh.py``
 #: ``RAYCAST_FILTERED``, ``RAYCAST_RESOLVE``), each tried with the other's library kernel.
 FILTERED_CAPS = [48, 64, 72]
-RESOLVE_CAPS = [48, 80, 96]
+RESOLVE_CAPS = [56, 64, 80]
+#: Register caps of the first launch's traversal variants (TRAVERSALS).
+TRAVERSAL_CAPS = [56]
 TREES = [{}, {"leaf_max": 8, "step_cost": 2.0}]
 #: Warp BVHs (constructor, leaf_size) the library's caster is timed on besides its own tree
 #: (``camkernels.mesh``: SAH, ``BVH_LEAF_SIZE``), and the ``wp.Mesh`` BVHs of the bare query.
@@ -105,14 +105,112 @@ def filtered_variants() -> dict:
                                                      cuda_max_registers=regs, **opts) for regs in RESOLVE_CAPS})
     # register spills (and the traversal stack) in shared memory, at the blocks per SM of the
     # library's caps (CUDA 13 toolkits; otherwise the option is ignored)
-    blocks = {"filter": 65536 // (km.RAYCAST_BLOCK_DIM * km.RAYCAST_FILTERED_MAX_REGISTERS),
-              "resolve": 65536 // (km.RAYCAST_BLOCK_DIM * km.RAYCAST_RESOLVE_MAX_REGISTERS)}
+    blocks = {"filter": 65536 // (km.RAYCAST_BLOCK_DIM * km.RAYCAST_FILTERED_MAX_REGISTERS)}
     smem = dict(opts, enable_cuda_smem_spilling=True)
     out["filter", "smem"] = km._make_raycast_filtered(
         km.ray_from_stage, km.RayStage, launch_bounds=(km.RAYCAST_BLOCK_DIM, blocks["filter"]), **smem)
-    out["resolve", "smem"] = km._make_raycast(km.ray_from_stage, km.RayStage, finish=True,
-                                              launch_bounds=(km.RAYCAST_BLOCK_DIM, blocks["resolve"]), **smem)
+    for name, (trav, trav_n) in traversal_variants().items():
+        for regs in TRAVERSAL_CAPS:
+            out["filter", name, regs] = km._make_raycast_filtered(
+                km.ray_from_stage, km.RayStage, traverse=trav, traverse_n=trav_n, cuda_max_registers=regs, **opts)
     return out
+
+
+#: Traversal loops of the first launch tried besides the library's while-while loop
+#: (``kernels/mesh.py`` ``_TRAVERSE_LOOP``), from the same node and leaf steps: "ifif", one node
+#: or one leaf an iteration (the loop before 2026-12-13: 0.541 against 0.506 ms for both launches
+#: on an H200). (Tried and dropped the same day: while-while with the first leaf postponed until
+#: every ray of the warp has one, Aila and Laine's speculative traversal, 0.769 ms.)
+TRAVERSALS = {"ifif": r"""
+    for (;;) {
+        if ((node >> 62) != 0) {
+@LEAF@            if (sp == 0)
+                break;
+            node = stack[--sp];
+            continue;
+        }
+@NODE@    }
+done:
+"""}
+
+
+def traversal_source(name: str) -> str:
+    """``kernels/mesh.py``'s ``_FILTER_TRAVERSE`` (unformatted) with TRAVERSALS[name]'s loop."""
+    from camkernels.kernels import mesh as km
+
+    node, leaf = km._NODE_STEP[1:], km._LEAF_STEP[1:]
+    return (km._TRAVERSE_HEAD[1:] + TRAVERSALS[name][1:].replace("@NODE@", node).replace("@LEAF@", leaf)
+            + km._TRAVERSE_TAIL[1:])
+
+
+def traversal_variants() -> dict:
+    """{name: (traverse, traverse_n)}: the two passes (``km.filter_traverse``,
+    ``km.filter_traverse_n``) of each TRAVERSALS variant, Warp native functions of their own
+    (written to a module file, which Warp needs for their source, and imported)."""
+    import importlib.util
+    import tempfile
+
+    from camkernels.kernels import mesh as km
+
+    code = ["import warp as wp", "from camkernels.kernels import mesh as km", ""]
+    for name in TRAVERSALS:
+        src = traversal_source(name)
+        for lib, parts, ret in ((km.filter_traverse, km._PARTS2, "wp.vec4i"),
+                                (km.filter_traverse_n, km._PARTS_N, "km.SlotsN")):
+            code += ["", f"@wp.func_native({src % parts!r})",
+                     f"def {lib.key}_{name}(bvh: wp.uint64, rows32: wp.array(dtype=wp.vec4f), org: wp.vec3f, "
+                     "e: wp.vec3f, rcp: wp.vec3f, kb: wp.float32, cull: int, maxd: wp.float32, m32: wp.float32, "
+                     f"lim: wp.float32) -> {ret}:", f'    """``{lib.key}`` traversing as {name}."""', "    ...", ""]
+    path = f"{tempfile.mkdtemp()}/camkernels_traversals.py"
+    with open(path, "w") as f:
+        f.write("\n".join(code))
+    spec = importlib.util.spec_from_file_location("camkernels_traversals", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return {name: (getattr(mod, f"filter_traverse_{name}"), getattr(mod, f"filter_traverse_n_{name}"))
+            for name in TRAVERSALS}
+
+
+#: Parts of the first launch timed alone: "pixel" (the thread's pixel and face written), "ray"
+#: (also the float64 ray, its span clipped to the mesh's box and the filter's float32 ray).
+FIRST_PARTS = ("pixel", "ray")
+
+
+def first_launch_parts() -> dict:
+    """One kernel per FIRST_PARTS entry (the first launch's signature), a module each; what it
+    computes is folded into face (a timing, not the library)."""
+    import warp as wp
+
+    from camkernels.kernels import mesh as km
+
+    pixel_ray = km._pixel_ray(km.ray_from_stage, km.RayStage)
+
+    def make(part):
+        @wp.kernel(enable_backward=False, module="unique", name=f"raycast_filtered_{part}",
+                   cuda_max_registers=km.RAYCAST_FILTERED_MAX_REGISTERS,
+                   module_options={"fuse_fp": False, "block_dim": km.RAYCAST_BLOCK_DIM})
+        def floor(bvh: wp.uint64, rows32: wp.array(dtype=wp.vec4f), cams: wp.array(dtype=km.RayStage),
+                  span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d, box_hi: wp.vec3d, centre: wp.vec3d,
+                  width: int, height: int, cull: int, tiles: wp.vec4i, t0: int, depth: wp.array(dtype=wp.float32),
+                  face: wp.array(dtype=wp.int64), bary: wp.array2d(dtype=wp.float32)):
+            """A part of the first launch (FIRST_PARTS)."""
+            p = km.tile_pixel(wp.tid() + t0, tiles, width, height)
+            if p[1] < 0:
+                return
+            ci = p[0]
+            i = (ci * height + p[1]) * width + p[2]
+            k = wp.int64(0)
+            if wp.static(part == "ray"):
+                O, D = pixel_ray(cams[ci], p[2], p[1])
+                s0, s1, cast = km.clipped_span(O, D, span[ci, 0], span[ci, 1], box_lo, box_hi)
+                if cast:
+                    org, e, rcp, kb, maxd, m32, lim = km.filter_ray(O, D, s0, s1, centre)
+                    k = wp.int64(km.int_bits(((org[0] + e[1]) + (rcp[2] + kb)) + ((maxd + m32) + lim)) & 1)
+            face[i] = k
+
+        return floor
+
+    return {part: make(part) for part in FIRST_PARTS}
 
 
 #: Parts of the float64 launch timed alone, after the library's first launch (not the library's
@@ -286,14 +384,17 @@ def tune_raycast(a, dev, sync, rows) -> None:
              "wide": int(((first < 0) & (first != km.REDO.value)).sum()), "redo": int((first == km.REDO.value).sum())}
     print(f"first launch's pixels: {kinds}", flush=True)
     rows.append({"variant": "first_launch_pixels", **kinds})
-    for (stage, regs), kern in variants.items():
-        two = dict(lib, **{stage: kern})
+    for key, kern in variants.items():
+        two = dict(lib, **{key[0]: kern})
 
         def both(two=two):
             wp.launch(two["filter"], dim=total, device=dev, inputs=finputs, **block)
             wp.launch(two["resolve"], dim=total, device=dev, inputs=rinputs, **block)
 
-        record(("library_filtered", stage, regs), both, out)
+        record(("library_filtered", *key), both, out)
+    for part, kern in first_launch_parts().items():
+        record(("first_launch", part), lambda: wp.launch(kern, dim=total, device=dev, inputs=finputs,  # noqa: B023
+                                                         **block), out)
     for part, kern in resolve_parts().items():  # the float64 launch's parts (after the first launch)
         def parts(kern=kern):
             wp.launch(lib["filter"], dim=total, device=dev, inputs=finputs, **block)

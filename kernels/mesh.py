@@ -602,11 +602,16 @@ def tile_pixel(t: int, tiles: wp.vec4i, width: int, height: int) -> wp.vec3i:
 @wp.func
 def clip_to_box(O: wp.vec3d, D: wp.vec3d, s0: wp.float64, s1: wp.float64, box_lo: wp.vec3d,
                 box_hi: wp.vec3d) -> wp.vec2d:
-    """The depth span (s0, s1) of ray O + s D cut to its passage through the box (empty: s0 > s1)."""
+    """The depth span (s0, s1) of ray O + s D cut to its passage through the box (empty: s0 > s1;
+    the box is padded, so a reciprocal's rounding does not matter, where it is finite)."""
     for k in range(3):
         if D[k] != ZERO:
-            ta = (box_lo[k] - O[k]) / D[k]
-            tb = (box_hi[k] - O[k]) / D[k]
+            r = ONE / D[k]
+            ta = (box_lo[k] - O[k]) * r
+            tb = (box_hi[k] - O[k]) * r
+            if not finite(r):
+                ta = (box_lo[k] - O[k]) / D[k]
+                tb = (box_hi[k] - O[k]) / D[k]
             s0 = wp.max(s0, wp.min(ta, tb))
             s1 = wp.min(s1, wp.max(ta, tb))
         elif O[k] < box_lo[k] or O[k] > box_hi[k]:
@@ -640,6 +645,9 @@ def _pixel_ray(ray, Params):
 def ray_length(D: wp.vec3d) -> wp.float64:
     """|D| without overflow or underflow (the largest component times the unit vector's length)."""
     m = wp.max(wp.max(wp.abs(D[0]), wp.abs(D[1])), wp.abs(D[2]))
+    r = ONE / m
+    if finite(r):
+        return m * wp.length(D * r)
     return m * wp.length(D / m)
 
 
@@ -684,7 +692,8 @@ _U64 = 2.0 ** -53
 REDO = wp.constant(wp.int64(-(2**62)))
 
 # The filtered traversal, in C++ over Warp's own BVH (``wp.Bvh``: nodes as two packed halves,
-# leaves as ranges of ``primitive_indices``): nearest child first, a stack of packed nodes, every
+# leaves as ranges of ``primitive_indices``): nearest child first, a stack of packed nodes, an
+# inner loop over internal nodes until a leaf (``_TRAVERSE_LOOP``), every
 # box test Warp's ``intersect_ray_aabb`` on the float32 ray (org + t e, e a unit vector) with the
 # limit maxd, and each leaf triangle tested in float32 against rows32 (X0 - centre, X1 - X0,
 # X2 - X0, L1 norms in w). Moeller-Trumbore without the division: det = e1 . (e x e2),
@@ -698,7 +707,7 @@ REDO = wp.constant(wp.int64(-(2**62)))
 # inside the clipped span by the margin m32) lowers the limit to its t + et + m32. Returns the
 # slots (two: ``filter_traverse``; FILTER_SLOTS: ``filter_traverse_n``), overflow (more possible
 # hits than slots, or a stack deeper than 32) and the limit's bits.
-_FILTER_TRAVERSE = r"""
+_TRAVERSE_HEAD = r"""
     const wp::BVH b = wp::bvh_get(bvh);
     const float inf = INFINITY;
     const float ka = %(ka)s;
@@ -736,98 +745,116 @@ _FILTER_TRAVERSE = r"""
     half(b.node_lowers, root, lx, ly, lz, lw);
     half(b.node_uppers, root, ux, uy, uz, uw);
     uint64_t node = pack(lw, uw);
-    for (;;) {
+"""
+# an internal node: its children's boxes tested, the nearer one next, the other pushed (the
+# traversal ends at "done" when nothing is left)
+_NODE_STEP = r"""
+            const int first = (int)(node & 0x7fffffffu);
+            const int second = (int)((node >> 31) & 0x7fffffffu);
+            float a0x, a0y, a0z, b0x, b0y, b0z, a1x, a1y, a1z, b1x, b1y, b1z;
+            unsigned int w0l, w0u, w1l, w1u;
+            half(b.node_lowers, first, a0x, a0y, a0z, w0l);
+            half(b.node_uppers, first, b0x, b0y, b0z, w0u);
+            half(b.node_lowers, second, a1x, a1y, a1z, w1l);
+            half(b.node_uppers, second, b1x, b1y, b1z, w1u);
+            float t0 = inf, t1 = inf;
+            const bool h0 = wp::intersect_ray_aabb(org, rcp, wp::vec3(a0x, a0y, a0z), wp::vec3(b0x, b0y, b0z), t0) && !(t0 >= maxd);
+            const bool h1 = wp::intersect_ray_aabb(org, rcp, wp::vec3(a1x, a1y, a1z), wp::vec3(b1x, b1y, b1z), t1) && !(t1 >= maxd);
+            if (h0 && h1) {
+                if (sp >= 32) {
+                    over = 1;
+                    goto done;
+                }
+                const bool near0 = t0 <= t1;
+                stack[sp++] = near0 ? pack(w1l, w1u) : pack(w0l, w0u);
+                node = near0 ? pack(w0l, w0u) : pack(w1l, w1u);
+            } else if (h0) {
+                node = pack(w0l, w0u);
+            } else if (h1) {
+                node = pack(w1l, w1u);
+            } else {
+                if (sp == 0)
+                    goto done;
+                node = stack[--sp];
+            }
+"""
+# a leaf: its triangles tested (the possible hits inserted in the slots: "insert")
+_LEAF_STEP = r"""
         const int first = (int)(node & 0x7fffffffu);
         const int second = (int)((node >> 31) & 0x7fffffffu);
-        if ((node >> 62) != 0) {
-            for (int pc = first; pc < second; ++pc) {
-                const int prim = b.primitive_indices[pc];
-                float ax, ay, az, na, bx, by, bz, n1, cx, cy, cz, n2;
-                row(3 * prim, ax, ay, az, na);
-                row(3 * prim + 1, bx, by, bz, n1);
-                row(3 * prim + 2, cx, cy, cz, n2);
-                const float px = e[1] * cz - e[2] * cy, py = e[2] * cx - e[0] * cz, pz = e[0] * cy - e[1] * cx;
-                const float det = bx * px + by * py + bz * pz;
-                const float tx = org[0] - ax, ty = org[1] - ay, tz = org[2] - az;
-                const float U = tx * px + ty * py + tz * pz;
-                const float qx = ty * bz - tz * by, qy = tz * bx - tx * bz, qz = tx * by - ty * bx;
-                const float V = e[0] * qx + e[1] * qy + e[2] * qz;
-                const float S = cx * qx + cy * qy + cz * qz;
-                const float n12 = n1 * n2;
-                const float g = ka * na + kb;
-                const float gn = sq3 * g;
-                const float ed = sq3 * ka * n12 + tiny;
-                const float eU = gn * n2 + tiny, eV = gn * n1 + tiny, eS = g * n12 + tiny;
-                const float eW = (ed + eU) + eV;
-                float lo = -inf, hi = inf;
-                bool sure = false;
-                // a term beyond float32's range (inf, or NaN from inf - inf) rejects nothing: the
-                // float64 test decides; so does a det within its bound (a grazing ray)
-                const float W = (det - U) - V;
-                const float z = (((U * 0.0f + V * 0.0f) + S * 0.0f) + det * 0.0f) + W * 0.0f;  // NaN unless all finite
-                if (z == 0.0f && wp::abs(det) > ed) {
-                    if (cull != 0 && det < 0.0f)
-                        continue;
-                    const float sg = det > 0.0f ? 1.0f : -1.0f;
-                    const float sU = sg * U, sV = sg * V, sW = sg * W;
-                    if (sU < -eU || sV < -eV || sW < -eW)
-                        continue;
-                    const float t = S / det;
-                    const float et = (eS + wp::abs(t) * ed) / (wp::abs(det) - ed) + 1.0e-6f * wp::abs(t);
-                    if (t - et <= t + et) {
-                        lo = t - et;
-                        hi = t + et;
-                        sure = sU > eU && sV > eV && sW > eW;
-                    }
-                }
-                if (lo > maxd)
+        for (int pc = first; pc < second; ++pc) {
+            const int prim = b.primitive_indices[pc];
+            float ax, ay, az, na, bx, by, bz, n1, cx, cy, cz, n2;
+            row(3 * prim, ax, ay, az, na);
+            row(3 * prim + 1, bx, by, bz, n1);
+            row(3 * prim + 2, cx, cy, cz, n2);
+            const float px = e[1] * cz - e[2] * cy, py = e[2] * cx - e[0] * cz, pz = e[0] * cy - e[1] * cx;
+            const float det = bx * px + by * py + bz * pz;
+            const float tx = org[0] - ax, ty = org[1] - ay, tz = org[2] - az;
+            const float U = tx * px + ty * py + tz * pz;
+            const float qx = ty * bz - tz * by, qy = tz * bx - tx * bz, qz = tx * by - ty * bx;
+            const float V = e[0] * qx + e[1] * qy + e[2] * qz;
+            const float S = cx * qx + cy * qy + cz * qz;
+            const float n12 = n1 * n2;
+            const float g = ka * na + kb;
+            const float gn = sq3 * g;
+            const float ed = sq3 * ka * n12 + tiny;
+            const float eU = gn * n2 + tiny, eV = gn * n1 + tiny, eS = g * n12 + tiny;
+            const float eW = (ed + eU) + eV;
+            float lo = -inf, hi = inf;
+            bool sure = false;
+            // a term beyond float32's range (inf, or NaN from inf - inf) rejects nothing: the
+            // float64 test decides; so does a det within its bound (a grazing ray)
+            const float W = (det - U) - V;
+            const float z = (((U * 0.0f + V * 0.0f) + S * 0.0f) + det * 0.0f) + W * 0.0f;  // NaN unless all finite
+            if (z == 0.0f && wp::abs(det) > ed) {
+                if (cull != 0 && det < 0.0f)
                     continue;
-                if (sure && lo > m32 && hi < lim)
-                    maxd = wp::min(maxd, hi + m32);
+                const float sg = det > 0.0f ? 1.0f : -1.0f;
+                const float sU = sg * U, sV = sg * V, sW = sg * W;
+                if (sU < -eU || sV < -eV || sW < -eW)
+                    continue;
+                const float t = S / det;
+                const float et = (eS + wp::abs(t) * ed) / (wp::abs(det) - ed) + 1.0e-6f * wp::abs(t);
+                if (t - et <= t + et) {
+                    lo = t - et;
+                    hi = t + et;
+                    sure = sU > eU && sV > eV && sW > eW;
+                }
+            }
+            if (lo > maxd)
+                continue;
+            if (sure && lo > m32 && hi < lim)
+                maxd = wp::min(maxd, hi + m32);
 %(insert)s
-            }
-            if (sp == 0)
-                break;
-            node = stack[--sp];
-            continue;
         }
-        float a0x, a0y, a0z, b0x, b0y, b0z, a1x, a1y, a1z, b1x, b1y, b1z;
-        unsigned int w0l, w0u, w1l, w1u;
-        half(b.node_lowers, first, a0x, a0y, a0z, w0l);
-        half(b.node_uppers, first, b0x, b0y, b0z, w0u);
-        half(b.node_lowers, second, a1x, a1y, a1z, w1l);
-        half(b.node_uppers, second, b1x, b1y, b1z, w1u);
-        float t0 = inf, t1 = inf;
-        const bool h0 = wp::intersect_ray_aabb(org, rcp, wp::vec3(a0x, a0y, a0z), wp::vec3(b0x, b0y, b0z), t0) && !(t0 >= maxd);
-        const bool h1 = wp::intersect_ray_aabb(org, rcp, wp::vec3(a1x, a1y, a1z), wp::vec3(b1x, b1y, b1z), t1) && !(t1 >= maxd);
-        if (h0 && h1) {
-            if (sp >= 32) {
-                over = 1;
-                break;
-            }
-            const bool near0 = t0 <= t1;
-            stack[sp++] = near0 ? pack(w1l, w1u) : pack(w0l, w0u);
-            node = near0 ? pack(w0l, w0u) : pack(w1l, w1u);
-        } else if (h0) {
-            node = pack(w0l, w0u);
-        } else if (h1) {
-            node = pack(w1l, w1u);
-        } else {
-            if (sp == 0)
-                break;
-            node = stack[--sp];
-        }
+"""
+# "while-while" (Aila and Laine 2009): internal nodes until a leaf, then the leaf (a warp's rays
+# step through nodes together and then test their leaves together; 0.508 against 0.542 ms for
+# the if-then loop it replaced, both launches, H100, 10^6 faces at 1920 x 1080, bench/tuning.py)
+_TRAVERSE_LOOP = r"""
+    for (;;) {
+        while ((node >> 62) == 0) {
+@NODE@        }
+@LEAF@        if (sp == 0)
+            break;
+        node = stack[--sp];
     }
+done:
+"""
+_TRAVERSE_TAIL = r"""
     union { float f; int i; } m;
     m.f = maxd;
 %(finish)s
 """
+_FILTER_TRAVERSE = (_TRAVERSE_HEAD[1:] + _TRAVERSE_LOOP[1:].replace("@NODE@", _NODE_STEP[1:]).replace("@LEAF@", _LEAF_STEP[1:])
+                    + _TRAVERSE_TAIL[1:])
 _KA = repr(float(wp.float32(FILTER_KAPPA * (_U32 + _U64)))) + "f"
 #: Slots of the second pass, for the pixels the first one's two overflow: as many as the pixel's
 #: output buffers hold until the second launch writes them (face two, depth one, bary three).
 FILTER_SLOTS = 6
 #: The first pass: two slots in registers; returns (slot 0, slot 1, overflow, limit bits).
-_TRAVERSE2 = _FILTER_TRAVERSE % {"ka": _KA, "decl": """\
+_PARTS2 = {"ka": _KA, "decl": """\
     int c0 = -1, c1 = -1;
     float l0 = 0.0f, l1 = 0.0f;""", "insert": """\
                 if (c0 < 0 || l0 > maxd) {
@@ -842,8 +869,9 @@ _TRAVERSE2 = _FILTER_TRAVERSE % {"ka": _KA, "decl": """\
     if (c1 >= 0 && l1 > maxd)
         c1 = -1;
     return wp::vec4i(c0, c1, over, m.i);"""}
+_TRAVERSE2 = _FILTER_TRAVERSE % _PARTS2
 #: The second pass: FILTER_SLOTS slots; returns (slots..., overflow, limit bits).
-_TRAVERSE_N = _FILTER_TRAVERSE % {"ka": _KA, "decl": """\
+_PARTS_N = {"ka": _KA, "decl": """\
     int cs[%(n)d];
     float ls[%(n)d];
     for (int k = 0; k < %(n)d; ++k) {
@@ -866,6 +894,7 @@ _TRAVERSE_N = _FILTER_TRAVERSE % {"ka": _KA, "decl": """\
     r[%(n)d] = over;
     r[%(n)d + 1] = m.i;
     return r;""" % {"n": FILTER_SLOTS, "m": FILTER_SLOTS + 2}}
+_TRAVERSE_N = _FILTER_TRAVERSE % _PARTS_N
 SlotsN = wp.types.vector(length=FILTER_SLOTS + 2, dtype=wp.int32)
 
 
@@ -913,7 +942,10 @@ def filter_ray(O: wp.vec3d, D: wp.vec3d, s0: wp.float64, s1: wp.float64, centre:
     start = (O + s0 * D) - centre  # BVH boxes are relative to the centre
     org = wp.vec3f(wp.float32(start[0]), wp.float32(start[1]), wp.float32(start[2]))
     nd = ray_length(D)
-    e = wp.vec3f(wp.float32(D[0] / nd), wp.float32(D[1] / nd), wp.float32(D[2] / nd))
+    u = D * (ONE / nd)
+    if not finite(ONE / nd):
+        u = D / nd
+    e = wp.vec3f(wp.float32(u[0]), wp.float32(u[1]), wp.float32(u[2]))
     rcp = wp.vec3f(wp.float32(1.0) / e[0], wp.float32(1.0) / e[1], wp.float32(1.0) / e[2])
     margin = wp.float64(1e-5) * (ONE + wp.abs(s0) + wp.abs(s1))
     maxd = wp.float32(((s1 - s0) + margin) * nd)
@@ -968,9 +1000,10 @@ def wide_slot(k: wp.int64, i: int, depth: wp.array(dtype=wp.float32), bary: wp.a
     return int_bits(bary[i, j - 3])
 
 
-def _make_raycast_filtered(ray, Params, **options):
+def _make_raycast_filtered(ray, Params, traverse=filter_traverse, traverse_n=filter_traverse_n, **options):
     # The first of the filtered caster's two launches: the float32 traversal alone, so that the
-    # kernel holds no float64 state through it and runs at a low register cap.
+    # kernel holds no float64 state through it and runs at a low register cap (traverse,
+    # traverse_n: the two passes, ``filter_traverse`` and ``filter_traverse_n``, or variants).
     pixel_ray = _pixel_ray(ray, Params)
 
     @wp.kernel(enable_backward=False, **options)
@@ -991,10 +1024,10 @@ def _make_raycast_filtered(ray, Params, **options):
         s0, s1, cast = clipped_span(O, D, span[ci, 0], span[ci, 1], box_lo, box_hi)
         if cast:
             org, e, rcp, kb, maxd, m32, lim = filter_ray(O, D, s0, s1, centre)
-            c = filter_traverse(bvh, rows32, org, e, rcp, kb, cull, maxd, m32, lim)
+            c = traverse(bvh, rows32, org, e, rcp, kb, cull, maxd, m32, lim)
             k = slots_key(c[0], c[1])
             if c[2] != 0:  # more possible hits than two: again with FILTER_SLOTS, within the limit
-                cn = filter_traverse_n(bvh, rows32, org, e, rcp, kb, cull, float_bits(c[3]), m32, lim)
+                cn = traverse_n(bvh, rows32, org, e, rcp, kb, cull, float_bits(c[3]), m32, lim)
                 if cn[FILTER_SLOTS] != 0:  # still more
                     k = REDO
                     depth[i] = float_bits(cn[FILTER_SLOTS + 1])
@@ -1083,10 +1116,10 @@ RAYCAST = {
 #: The filtered casters (triangle meshes, every device; ``camkernels.mesh.RAY_FILTER``), same module:
 #: the float32 traversal at most RAYCAST_FILTERED_MAX_REGISTERS registers a thread, then its
 #: float64 tests (RAYCAST_RESOLVE, which contain the exact traversal for the pixels left over) at
-#: most RAYCAST_RESOLVE_MAX_REGISTERS. On an H200, 10^6 faces at 1920 x 1080 (bench/tuning.py,
-#: each cap with the other launch at 64 / 80): traversal at 48 / 56 / 64 / 72 registers 0.557 /
-#: 0.543 / 0.558 / 0.564 ms for both launches; tests at 48 / 64 / 80 / 96: 0.576 / 0.549 / 0.558 /
-#: 0.565 ms.
+#: most RAYCAST_RESOLVE_MAX_REGISTERS. On an H100, 10^6 faces at 1920 x 1080 (bench/tuning.py,
+#: 2026-12-13 02:47 UTC, each cap with the other launch as committed): 0.508 ms for both
+#: launches; traversal at 48 / 64 / 72 registers 0.519 / 0.522 / 0.536 ms (shared-memory spilling
+#: 0.511); tests at 56 / 80: 0.511 / 0.511 ms.
 RAYCAST_FILTERED_MAX_REGISTERS = 56
 RAYCAST_RESOLVE_MAX_REGISTERS = 64
 _FILTERED_OPTIONS = {"module": RAYCAST_MODULE, "cuda_max_registers": RAYCAST_FILTERED_MAX_REGISTERS}
