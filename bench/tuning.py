@@ -103,6 +103,10 @@ def filtered_variants() -> dict:
            for regs in FILTERED_CAPS}
     out.update({("resolve", regs): km._make_raycast(km.ray_from_stage, km.RayStage, finish=True,
                                                      cuda_max_registers=regs, **opts) for regs in RESOLVE_CAPS})
+    # the crowded pixels' FILTER_SLOTS float64 tests unrolled (prepared 2026-12-13, not yet timed)
+    for regs in (km.RAYCAST_RESOLVE_MAX_REGISTERS, 80):
+        out["resolve", "unroll_wide", regs] = km._make_raycast(km.ray_from_stage, km.RayStage, finish=True,
+                                                               unroll_wide=True, cuda_max_registers=regs, **opts)
     # register spills (and the traversal stack) in shared memory, at the blocks per SM of the
     # library's caps (CUDA 13 toolkits; otherwise the option is ignored)
     blocks = {"filter": 65536 // (km.RAYCAST_BLOCK_DIM * km.RAYCAST_FILTERED_MAX_REGISTERS)}
@@ -118,9 +122,10 @@ def filtered_variants() -> dict:
 
 #: Traversal loops of the first launch tried besides the library's while-while loop
 #: (``kernels/mesh.py`` ``_TRAVERSE_LOOP``), from the same node and leaf steps: "ifif", one node
-#: or one leaf an iteration (the loop before 2026-12-13: 0.541 against 0.506 ms for both launches
-#: on an H200). (Tried and dropped the same day: while-while with the first leaf postponed until
-#: every ray of the warp has one, Aila and Laine's speculative traversal, 0.769 ms.)
+#: or one leaf an iteration (the loop before 2026-12-13: 0.542 against 0.508 ms for both launches
+#: on an H100). (Tried and dropped the same day: while-while with the first leaf postponed until
+#: every ray of the warp has one, Aila and Laine's speculative traversal, 0.769 against 0.506 ms
+#: on an H200.)
 TRAVERSALS = {"ifif": r"""
     for (;;) {
         if ((node >> 62) != 0) {
@@ -172,7 +177,9 @@ def traversal_variants() -> dict:
 
 
 #: Parts of the first launch timed alone: "pixel" (the thread's pixel and face written), "ray"
-#: (also the float64 ray, its span clipped to the mesh's box and the filter's float32 ray).
+#: (also the float64 ray, its span clipped to the mesh's box and the filter's float32 ray, every
+#: value of which is folded into face; until 2026-12-13 02:50 UTC only some were: 0.057 ms on an
+#: H100 then, a lower bound).
 FIRST_PARTS = ("pixel", "ray")
 
 
@@ -205,7 +212,8 @@ def first_launch_parts() -> dict:
                 s0, s1, cast = km.clipped_span(O, D, span[ci, 0], span[ci, 1], box_lo, box_hi)
                 if cast:
                     org, e, rcp, kb, maxd, m32, lim = km.filter_ray(O, D, s0, s1, centre)
-                    k = wp.int64(km.int_bits(((org[0] + e[1]) + (rcp[2] + kb)) + ((maxd + m32) + lim)) & 1)
+                    v = ((org[0] + org[1]) + (org[2] + e[0])) + ((e[1] + e[2]) + (rcp[0] + rcp[1]))
+                    k = wp.int64(km.int_bits((v + (rcp[2] + kb)) + ((maxd + m32) + lim)) & 1)
             face[i] = k
 
         return floor

@@ -680,7 +680,9 @@ def exact_cast(O: wp.vec3d, D: wp.vec3d, rows: wp.array2d(dtype=wp.float64), ite
 
 #: The float32 filter's relative error factor (its first-order bound is about 13 u: inputs rounded
 #: once or twice, three products and two sums a term) and the unit roundoffs: its test rejects a
-#: triangle only where the float64 test rejects it too.
+#: triangle only where the float64 test rejects it too. (The unit direction e is D times 1 / |D|
+#: in float64, then rounded to float32: within u32 + 2 u64 of the exact one, well inside this
+#: factor's slack.)
 FILTER_KAPPA = 64.0
 _U32 = 2.0 ** -24
 _U64 = 2.0 ** -53
@@ -1041,9 +1043,10 @@ def _make_raycast_filtered(ray, Params, traverse=filter_traverse, traverse_n=fil
     return raycast_filtered
 
 
-def _make_raycast(ray, Params, finish=False, **options):
+def _make_raycast(ray, Params, finish=False, unroll_wide=False, **options):
     # rows[r] is BVH item r's primitive, face items[r]; the winner's barycentrics are recomputed
-    # after the traversal (same test, same numbers) so the loop carries one key. finish: the
+    # after the traversal (same test, same numbers) so the loop carries one key (unroll_wide: the
+    # FILTER_SLOTS tests of a crowded pixel unrolled, so that their loads may overlap). finish: the
     # filtered caster's second launch (float64 tests of the possible hits the first left in the
     # pixel's buffers, ``REDO``); otherwise the exact caster (every pixel traversed).
     pixel_ray = _pixel_ray(ray, Params)
@@ -1073,11 +1076,16 @@ def _make_raycast(ray, Params, finish=False, **options):
                 for j in range(2):
                     best, hb = resolve(O, D, rows, items, slot(k, j), cull, lo, hi, near, far, best, hb)
             elif k != REDO:
-                j = int(0)
-                while j < FILTER_SLOTS:
-                    best, hb = resolve(O, D, rows, items, wide_slot(k, i, depth, bary, j), cull, lo, hi, near,
-                                       far, best, hb)
-                    j += 1
+                if wp.static(unroll_wide):
+                    for j in range(FILTER_SLOTS):
+                        best, hb = resolve(O, D, rows, items, wide_slot(k, i, depth, bary, j), cull, lo, hi, near,
+                                           far, best, hb)
+                else:
+                    j = int(0)
+                    while j < FILTER_SLOTS:
+                        best, hb = resolve(O, D, rows, items, wide_slot(k, i, depth, bary, j), cull, lo, hi, near,
+                                           far, best, hb)
+                        j += 1
             else:  # traversed exactly (within the limit the first launch reached)
                 limit = wp.float32(wp.inf)
                 if wp.static(finish):
