@@ -16,6 +16,7 @@ bench/device_prep.py --tuning`` compiles ahead of a visit. Not a test.
 """
 
 import argparse
+import functools
 import json
 import re
 import statistics
@@ -150,10 +151,11 @@ def traversal_source(name: str) -> str:
             + km._TRAVERSE_TAIL[1:])
 
 
+@functools.lru_cache(maxsize=None)
 def traversal_variants() -> dict:
     """{name: (traverse, traverse_n)}: the two passes (``km.filter_traverse``,
     ``km.filter_traverse_n``) of each TRAVERSALS variant, Warp native functions of their own
-    (written to a module file, which Warp needs for their source, and imported)."""
+    (written to a module file, which Warp needs for their source, and imported; once a process)."""
     import importlib.util
     import tempfile
 

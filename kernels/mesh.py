@@ -642,13 +642,20 @@ def _pixel_ray(ray, Params):
 
 
 @wp.func
+def divided(D: wp.vec3d, d: wp.float64) -> wp.vec3d:
+    """D / d as D times the reciprocal of d (one division, not three), or divided where the
+    reciprocal is not finite."""
+    r = ONE / d
+    if finite(r):
+        return D * r
+    return D / d
+
+
+@wp.func
 def ray_length(D: wp.vec3d) -> wp.float64:
     """|D| without overflow or underflow (the largest component times the unit vector's length)."""
     m = wp.max(wp.max(wp.abs(D[0]), wp.abs(D[1])), wp.abs(D[2]))
-    r = ONE / m
-    if finite(r):
-        return m * wp.length(D * r)
-    return m * wp.length(D / m)
+    return m * wp.length(divided(D, m))
 
 
 @wp.func
@@ -944,9 +951,7 @@ def filter_ray(O: wp.vec3d, D: wp.vec3d, s0: wp.float64, s1: wp.float64, centre:
     start = (O + s0 * D) - centre  # BVH boxes are relative to the centre
     org = wp.vec3f(wp.float32(start[0]), wp.float32(start[1]), wp.float32(start[2]))
     nd = ray_length(D)
-    u = D * (ONE / nd)
-    if not finite(ONE / nd):
-        u = D / nd
+    u = divided(D, nd)
     e = wp.vec3f(wp.float32(u[0]), wp.float32(u[1]), wp.float32(u[2]))
     rcp = wp.vec3f(wp.float32(1.0) / e[0], wp.float32(1.0) / e[1], wp.float32(1.0) / e[2])
     margin = wp.float64(1e-5) * (ONE + wp.abs(s0) + wp.abs(s1))
