@@ -37,7 +37,6 @@ if "--tuning" in sys.argv:  # the ray caster variants of bench/tuning.py, one mo
     kernels = list(tuning.raycast_variants().values()) + list(tuning.filtered_variants().values())
     kernels += list(tuning.resolve_parts().values()) + list(tuning.first_launch_parts().values())
     kernels += list(tuning.curvecast_variants().values())
-    kernels += list(tuning.three_slot_kernels(tuning.traversal_variants()["three"][0]))
     for mod in [k.module for k in kernels] + [points_probe]:
         for path in wp.compile_aot_module(mod, arch=90, use_ptx=False):
             print(path)

@@ -17,6 +17,7 @@ bench/device_prep.py --tuning`` compiles ahead of a visit. Not a test.
 
 import argparse
 import functools
+import inspect
 import json
 import re
 import statistics
@@ -40,6 +41,9 @@ FILTERED_CAPS = [48, 64, 72]
 RESOLVE_CAPS = [56, 64, 80]
 #: Register caps of the first launch's traversal variants (TRAVERSALS).
 TRAVERSAL_CAPS = [56]
+#: The float32 filter's error factor before 2026-12-13 (``kernels/mesh.py`` ``FILTER_KAPPA``),
+#: timed beside the library's (variant ("filter", "kappa", KAPPA_BEFORE)).
+KAPPA_BEFORE = 64.0
 TREES = [{}, {"leaf_max": 8, "step_cost": 2.0}]
 #: Warp BVHs (constructor, leaf_size) the library's caster is timed on besides its own tree
 #: (``camkernels.mesh``: SAH, ``BVH_LEAF_SIZE``), and the ``wp.Mesh`` BVHs of the bare query.
@@ -104,22 +108,22 @@ def filtered_variants() -> dict:
            for regs in FILTERED_CAPS}
     out.update({("resolve", regs): km._make_raycast(km.ray_from_stage, km.RayStage, finish=True,
                                                      cuda_max_registers=regs, **opts) for regs in RESOLVE_CAPS})
-    # the crowded pixels' FILTER_SLOTS float64 tests unrolled (prepared 2026-12-13, not yet timed)
-    for regs in (km.RAYCAST_RESOLVE_MAX_REGISTERS, 80):
-        out["resolve", "unroll_wide", regs] = km._make_raycast(km.ray_from_stage, km.RayStage, finish=True,
-                                                               unroll_wide=True, cuda_max_registers=regs, **opts)
     # register spills (and the traversal stack) in shared memory, at the blocks per SM of the
     # library's caps (CUDA 13 toolkits; otherwise the option is ignored)
     blocks = {"filter": 65536 // (km.RAYCAST_BLOCK_DIM * km.RAYCAST_FILTERED_MAX_REGISTERS)}
     smem = dict(opts, enable_cuda_smem_spilling=True)
     out["filter", "smem"] = km._make_raycast_filtered(
         km.ray_from_stage, km.RayStage, launch_bounds=(km.RAYCAST_BLOCK_DIM, blocks["filter"]), **smem)
-    for name, (trav, trav_n) in traversal_variants().items():
-        if name == "three":
-            continue
+    variants = traversal_variants()
+    for name in TRAVERSALS:
+        trav, trav_n = variants[name]
         for regs in TRAVERSAL_CAPS:
             out["filter", name, regs] = km._make_raycast_filtered(
                 km.ray_from_stage, km.RayStage, traverse=trav, traverse_n=trav_n, cuda_max_registers=regs, **opts)
+    trav, trav_n, ray = variants["kappa"]
+    out["filter", "kappa", KAPPA_BEFORE] = km._make_raycast_filtered(
+        km.ray_from_stage, km.RayStage, traverse=trav, traverse_n=trav_n, ray_filter=ray,
+        cuda_max_registers=km.RAYCAST_FILTERED_MAX_REGISTERS, **opts)
     return out
 
 
@@ -155,9 +159,12 @@ def traversal_source(name: str) -> str:
 def traversal_variants() -> dict:
     """{name: (traverse, traverse_n)}: the two passes (``km.filter_traverse``,
     ``km.filter_traverse_n``) of each TRAVERSALS variant, Warp native functions of their own
-    (written to a module file, which Warp needs for their source, and imported; once a process)."""
+    (written to a module file, which Warp needs for their source, and imported; once a process);
+    and "kappa": (traverse, traverse_n, filter_ray) with the error factor KAPPA_BEFORE."""
     import importlib.util
     import tempfile
+
+    import warp as wp
 
     from camkernels.kernels import mesh as km
 
@@ -170,11 +177,20 @@ def traversal_variants() -> dict:
                      f"def {lib.key}_{name}(bvh: wp.uint64, rows32: wp.array(dtype=wp.vec4f), org: wp.vec3f, "
                      "e: wp.vec3f, rcp: wp.vec3f, kb: wp.float32, cull: int, maxd: wp.float32, m32: wp.float32, "
                      f"lim: wp.float32) -> {ret}:", f'    """``{lib.key}`` traversing as {name}."""', "    ...", ""]
-    code += ["", "Slots3 = wp.types.vector(length=5, dtype=wp.int32)", "",
-             f"@wp.func_native({km._FILTER_TRAVERSE % dict(PARTS3, ka=km._KA)!r})",
-             "def filter_traverse_3(bvh: wp.uint64, rows32: wp.array(dtype=wp.vec4f), org: wp.vec3f, "
-             "e: wp.vec3f, rcp: wp.vec3f, kb: wp.float32, cull: int, maxd: wp.float32, m32: wp.float32, "
-             "lim: wp.float32) -> Slots3:", '    """``filter_traverse`` with three slots (PARTS3)."""', "    ...", ""]
+    # the filter with the error factor it had until 2026-12-13 (KAPPA_BEFORE): both passes, and
+    # filter_ray's source with the factor replaced
+    ka = repr(float(wp.float32(KAPPA_BEFORE * (km._U32 + km._U64)))) + "f"
+    for lib, parts, ret in ((km.filter_traverse, km._PARTS2, "wp.vec4i"), (km.filter_traverse_n, km._PARTS_N, "km.SlotsN")):
+        code += ["", f"@wp.func_native({km._FILTER_TRAVERSE % dict(parts, ka=ka)!r})",
+                 f"def {lib.key}_kappa(bvh: wp.uint64, rows32: wp.array(dtype=wp.vec4f), org: wp.vec3f, "
+                 "e: wp.vec3f, rcp: wp.vec3f, kb: wp.float32, cull: int, maxd: wp.float32, m32: wp.float32, "
+                 f"lim: wp.float32) -> {ret}:", f'    """``{lib.key}`` with KAPPA_BEFORE."""', "    ...", ""]
+    ray = inspect.getsource(km.filter_ray.func)
+    if "FILTER_KAPPA * _U32" not in ray:
+        raise RuntimeError("kernels/mesh.py's filter_ray lost the factor this variant replaces")
+    code += ["", "from camkernels.kernels.mesh import FILTER_KAPPA64, ONE, _U32, _U64, divided, ray_length  # noqa", "",
+             ray.replace("def filter_ray(", "def filter_ray_kappa(").replace("FILTER_KAPPA * _U32",
+                                                                              f"{KAPPA_BEFORE!r} * _U32")]
     path = f"{tempfile.mkdtemp()}/camkernels_traversals.py"
     with open(path, "w") as f:
         f.write("\n".join(code))
@@ -183,125 +199,8 @@ def traversal_variants() -> dict:
     spec.loader.exec_module(mod)
     out = {name: (getattr(mod, f"filter_traverse_{name}"), getattr(mod, f"filter_traverse_n_{name}"))
            for name in TRAVERSALS}
-    out["three"] = (mod.filter_traverse_3, km.filter_traverse_n)
+    out["kappa"] = (mod.filter_traverse_kappa, mod.filter_traverse_n_kappa, mod.filter_ray_kappa)
     return out
-
-
-#: The first pass with three slots (``kernels/mesh.py`` ``_PARTS2`` with a third): returns
-#: (slot 0, slot 1, slot 2, overflow, limit bits).
-PARTS3 = {"ka": None, "decl": """\
-    int c0 = -1, c1 = -1, c2 = -1;
-    float l0 = 0.0f, l1 = 0.0f, l2 = 0.0f;""", "insert": """\
-            if (c0 < 0 || l0 > maxd) {
-                c0 = prim; l0 = lo;
-            } else if (c1 < 0 || l1 > maxd) {
-                c1 = prim; l1 = lo;
-            } else if (c2 < 0 || l2 > maxd) {
-                c2 = prim; l2 = lo;
-            } else {
-                over = 1;
-            }""", "finish": """\
-    if (c0 >= 0 && l0 > maxd)
-        c0 = -1;
-    if (c1 >= 0 && l1 > maxd)
-        c1 = -1;
-    if (c2 >= 0 && l2 > maxd)
-        c2 = -1;
-    wp::vec_t<5, int> r;
-    r[0] = c0; r[1] = c1; r[2] = c2; r[3] = over; r[4] = m.i;
-    return r;"""}
-
-
-def three_slot_kernels(traverse3) -> tuple:
-    """(first launch, float64 launch) with three slots in the first pass (prepared 2026-12-13, not
-    yet timed): a pixel with three possible hits (846 of the 1,393 this benchmark's first pass
-    leaves to the 6-slot pass) keeps the third in depth, flagged by bit 31 of face (``slots_key``'s
-    low half is below 2^31), and the float64 launch tests it with the two; the rest as the library."""
-    import warp as wp
-
-    from camkernels.kernels import mesh as km
-
-    pixel_ray = km._pixel_ray(km.ray_from_stage, km.RayStage)
-    third = wp.constant(wp.int64(2**31))
-    opts = {"module": "unique", "module_options": {"fuse_fp": False, "block_dim": km.RAYCAST_BLOCK_DIM}}
-
-    @wp.func
-    def slot3(k: wp.int64, j: int) -> int:
-        """Slot j (0 or 1) of face value k > 0 (without the third slot's flag)."""
-        return int((k >> wp.int64(32 * j)) & wp.int64(0x7FFFFFFF)) - 1
-
-    @wp.kernel(enable_backward=False, cuda_max_registers=km.RAYCAST_FILTERED_MAX_REGISTERS, **opts)
-    def first3(bvh: wp.uint64, rows32: wp.array(dtype=wp.vec4f), cams: wp.array(dtype=km.RayStage),
-               span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d, box_hi: wp.vec3d, centre: wp.vec3d,
-               width: int, height: int, cull: int, tiles: wp.vec4i, t0: int, depth: wp.array(dtype=wp.float32),
-               face: wp.array(dtype=wp.int64), bary: wp.array2d(dtype=wp.float32)):
-        """The library's first launch with a three-slot first pass."""
-        p = km.tile_pixel(wp.tid() + t0, tiles, width, height)
-        if p[1] < 0:
-            return
-        ci = p[0]
-        i = (ci * height + p[1]) * width + p[2]
-        O, D = pixel_ray(cams[ci], p[2], p[1])
-        k = wp.int64(0)
-        s0, s1, cast = km.clipped_span(O, D, span[ci, 0], span[ci, 1], box_lo, box_hi)
-        if cast:
-            org, e, rcp, kb, maxd, m32, lim = km.filter_ray(O, D, s0, s1, centre)
-            c = traverse3(bvh, rows32, org, e, rcp, kb, cull, maxd, m32, lim)
-            k = km.slots_key(c[0], c[1])
-            if c[3] != 0:
-                cn = km.filter_traverse_n(bvh, rows32, org, e, rcp, kb, cull, km.float_bits(c[4]), m32, lim)
-                if cn[km.FILTER_SLOTS] != 0:
-                    k = km.REDO
-                    depth[i] = km.float_bits(cn[km.FILTER_SLOTS + 1])
-                else:
-                    k = ~km.slots_key(cn[0], cn[1])
-                    depth[i] = km.float_bits(cn[2])
-                    for j in range(3):
-                        bary[i, j] = km.float_bits(cn[3 + j])
-            elif c[2] >= 0:
-                k = k | third
-                depth[i] = km.float_bits(c[2])
-        face[i] = k
-
-    @wp.kernel(enable_backward=False, cuda_max_registers=km.RAYCAST_RESOLVE_MAX_REGISTERS, **opts)
-    def resolve3(rows: wp.array2d(dtype=wp.float64), items: wp.array(dtype=wp.int32), bvh: wp.uint64,
-                 cams: wp.array(dtype=km.RayStage), span: wp.array2d(dtype=wp.float64), box_lo: wp.vec3d,
-                 box_hi: wp.vec3d, centre: wp.vec3d, width: int, height: int, near: wp.float64,
-                 far: wp.float64, lo: wp.float64, hi: wp.float64, cull: int, tiles: wp.vec4i, t0: int,
-                 depth: wp.array(dtype=wp.float32), face: wp.array(dtype=wp.int64),
-                 bary: wp.array2d(dtype=wp.float32)):
-        """The library's float64 launch for ``first3``'s face values."""
-        p = km.tile_pixel(wp.tid() + t0, tiles, width, height)
-        if p[1] < 0:
-            return
-        ci = p[0]
-        i = (ci * height + p[1]) * width + p[2]
-        k = face[i]
-        best = wp.int64(km.EMPTY)
-        hb = wp.vec4d(km.ZERO, km.ZERO, km.ZERO, km.ZERO)
-        if k != wp.int64(0):
-            O, D = pixel_ray(cams[ci], p[2], p[1])
-            if k > wp.int64(0):
-                for j in range(2):
-                    best, hb = km.resolve(O, D, rows, items, slot3(k, j), cull, lo, hi, near, far, best, hb)
-                if (k & third) != wp.int64(0):
-                    best, hb = km.resolve(O, D, rows, items, km.int_bits(depth[i]), cull, lo, hi, near, far, best, hb)
-            elif k != km.REDO:
-                j = int(0)
-                while j < km.FILTER_SLOTS:
-                    best, hb = km.resolve(O, D, rows, items, km.wide_slot(k, i, depth, bary, j), cull, lo, hi,
-                                          near, far, best, hb)
-                    j += 1
-            else:
-                s0, s1, cast = km.clipped_span(O, D, span[ci, 0], span[ci, 1], box_lo, box_hi)
-                if cast:
-                    best, won = km.exact_cast(O, D, rows, items, bvh, s0, s1, centre, near, far, lo, hi, cull,
-                                              depth[i])
-                    if won >= 0:
-                        hb = km.row_hit(O, D, rows, won, cull)
-        km.write_hit(i, best, wp.vec3d(hb[1], hb[2], hb[3]), depth, face, bary)
-
-    return first3, resolve3
 
 
 #: Parts of the first launch timed alone: "pixel" (the thread's pixel and face written), "ray"
@@ -528,13 +427,6 @@ def tune_raycast(a, dev, sync, rows) -> None:
             wp.launch(two["resolve"], dim=total, device=dev, inputs=rinputs, **block)
 
         record(("library_filtered", *key), both, out)
-    first3, resolve3 = three_slot_kernels(traversal_variants()["three"][0])
-
-    def three():
-        wp.launch(first3, dim=total, device=dev, inputs=finputs, **block)
-        wp.launch(resolve3, dim=total, device=dev, inputs=rinputs, **block)
-
-    record(("library_filtered", "three_slots"), three, out)
     for part, kern in first_launch_parts().items():
         record(("first_launch", part), lambda: wp.launch(kern, dim=total, device=dev, inputs=finputs,  # noqa: B023
                                                          **block), out)

@@ -685,12 +685,27 @@ def exact_cast(O: wp.vec3d, D: wp.vec3d, rows: wp.array2d(dtype=wp.float64), ite
     return best, won
 
 
-#: The float32 filter's relative error factor (its first-order bound is about 13 u: inputs rounded
-#: once or twice, three products and two sums a term) and the unit roundoffs: its test rejects a
-#: triangle only where the float64 test rejects it too. (The unit direction e is D times 1 / |D|
-#: in float64, then rounded to float32: within u32 + 2 u64 of the exact one, well inside this
-#: factor's slack.)
-FILTER_KAPPA = 64.0
+#: The float32 filter's error factor. First-order bounds, u = 2^-24, on float32 inputs that are
+#: float64 values rounded (a, e1, e2, org, e: u each, relative), the exact value taken on the
+#: float64 inputs and m_i = |e_j e2_k| + |e_k e2_j| (the terms of (e x e2)_i, at most |e2|_1
+#: since |e|_inf <= 1): T = org - a is within 2u (|org_i| + |a_i|); (e x e2)_i within 4u m_i (two
+#: inputs, two products, a difference); a three-term dot product adds 3u (a product and two
+#: sums); so U = T . (e x e2) is within 9u (|org|_1 + |a|_1) |e2|_1, V = e . (T x e1) within 9u
+#: (|org|_1 + |a|_1) |e1|_1 (T x e1: 5u), S = e2 . (T x e1) within 9u (|org|_1 + |a|_1) |e1|_1
+#: |e2|_1, det within 8u |e1|_1 |e2|_1, and W = det - U - V within the sum of theirs plus 2u of
+#: its terms' sizes. The filter allows FILTER_KAPPA u times those norm products (sqrt 3 more for
+#: U, V and det): 1.8 times the first-order bound for S, 3.1 for U and V, 3.5 for det, 2.5 for
+#: W, so the u^2 terms, the bounds' own float32 rounding and the u64 rounding of the inputs
+#: (the unit direction e is D times 1 / |D| in float64, then rounded to float32: within u32 +
+#: 2 u64 of the exact one, a common scale of which changes no sign) are well inside the slack
+#: (observed on 20,000 random triangles near their edges, with exact rational values: at most
+#: 1.5 u). Its test rejects a triangle only where the float64 test rejects it too. (64 until
+#: 2026-12-13: a 4 times wider band of unsure rays, 100,000 instead of 31,000 two-slot pixels
+#: and 1,393 instead of 133 crowded ones on bench/mesh.py's height field, 10^6 faces at 1920 x
+#: 1080.) FILTER_KAPPA64: the factor of the ray's float64 share (the start point's rounding and
+#: the float64 watertight test's, in world magnitudes, ``filter_ray``), kept at its former 4 x 64.
+FILTER_KAPPA = 16.0
+FILTER_KAPPA64 = 256.0
 _U32 = 2.0 ** -24
 _U64 = 2.0 ** -53
 #: Marks, in ``face``, a pixel the filtered caster's first launch leaves to the exact traversal
@@ -708,9 +723,10 @@ REDO = wp.constant(wp.int64(-(2**62)))
 # X2 - X0, L1 norms in w). Moeller-Trumbore without the division: det = e1 . (e x e2),
 # U = T . (e x e2), V = e . (T x e1), S = e2 . (T x e1) with T = org - (X0 - centre); each computed
 # value is within FILTER_KAPPA u of the product of its factors' L1 norms of its exact value
-# (ka: the triangle's share, kb: the ray's), so a triangle with U, V or det - U - V below minus
-# its bound (signs taken from det) is a miss in exact arithmetic, and for the float64 watertight
-# test too, whose rounding is some 2^-29 of that bound (module docstring); with |det| above its bound,
+# (ka: the triangle's share, kb: the ray's; the derivation at FILTER_KAPPA), so a triangle with
+# U, V or det - U - V below minus its bound (signs taken from det) is a miss in exact
+# arithmetic, and for the float64 watertight test too, whose rounding is some 2^-27 of that
+# bound (module docstring); with |det| above its bound,
 # t = S / det lies in [t - et, t + et]. A possible hit within the limit takes a slot (or a slot
 # whose hit starts beyond the limit); a certain one (inside by more than the bounds, strictly
 # inside the clipped span by the margin m32) lowers the limit to its t + et + m32. Returns the
@@ -964,7 +980,7 @@ def filter_ray(O: wp.vec3d, D: wp.vec3d, s0: wp.float64, s1: wp.float64, centre:
              + wp.abs(s0) * ((wp.abs(D[0]) + wp.abs(D[1])) + wp.abs(D[2]))
              + ((wp.abs(start[0]) + wp.abs(start[1])) + wp.abs(start[2])))
     no = (wp.abs(org[0]) + wp.abs(org[1])) + wp.abs(org[2])
-    kb = wp.float32(FILTER_KAPPA) * (wp.float32(_U32) * no + wp.float32(wp.float64(4.0 * _U64) * world))
+    kb = wp.float32(FILTER_KAPPA * _U32) * no + wp.float32(wp.float64(FILTER_KAPPA64 * _U64) * world)
     return org, e, rcp, kb, maxd, m32, lim
 
 
@@ -1007,10 +1023,12 @@ def wide_slot(k: wp.int64, i: int, depth: wp.array(dtype=wp.float32), bary: wp.a
     return int_bits(bary[i, j - 3])
 
 
-def _make_raycast_filtered(ray, Params, traverse=filter_traverse, traverse_n=filter_traverse_n, **options):
+def _make_raycast_filtered(ray, Params, traverse=filter_traverse, traverse_n=filter_traverse_n,
+                           ray_filter=filter_ray, **options):
     # The first of the filtered caster's two launches: the float32 traversal alone, so that the
     # kernel holds no float64 state through it and runs at a low register cap (traverse,
-    # traverse_n: the two passes, ``filter_traverse`` and ``filter_traverse_n``, or variants).
+    # traverse_n: the two passes, ``filter_traverse`` and ``filter_traverse_n``, or variants;
+    # ray_filter: their float32 ray, ``filter_ray`` or a variant).
     pixel_ray = _pixel_ray(ray, Params)
 
     @wp.kernel(enable_backward=False, **options)
@@ -1030,7 +1048,7 @@ def _make_raycast_filtered(ray, Params, traverse=filter_traverse, traverse_n=fil
         k = wp.int64(0)
         s0, s1, cast = clipped_span(O, D, span[ci, 0], span[ci, 1], box_lo, box_hi)
         if cast:
-            org, e, rcp, kb, maxd, m32, lim = filter_ray(O, D, s0, s1, centre)
+            org, e, rcp, kb, maxd, m32, lim = ray_filter(O, D, s0, s1, centre)
             c = traverse(bvh, rows32, org, e, rcp, kb, cull, maxd, m32, lim)
             k = slots_key(c[0], c[1])
             if c[2] != 0:  # more possible hits than two: again with FILTER_SLOTS, within the limit
@@ -1048,10 +1066,9 @@ def _make_raycast_filtered(ray, Params, traverse=filter_traverse, traverse_n=fil
     return raycast_filtered
 
 
-def _make_raycast(ray, Params, finish=False, unroll_wide=False, **options):
+def _make_raycast(ray, Params, finish=False, **options):
     # rows[r] is BVH item r's primitive, face items[r]; the winner's barycentrics are recomputed
-    # after the traversal (same test, same numbers) so the loop carries one key (unroll_wide: the
-    # FILTER_SLOTS tests of a crowded pixel unrolled, so that their loads may overlap). finish: the
+    # after the traversal (same test, same numbers) so the loop carries one key. finish: the
     # filtered caster's second launch (float64 tests of the possible hits the first left in the
     # pixel's buffers, ``REDO``); otherwise the exact caster (every pixel traversed).
     pixel_ray = _pixel_ray(ray, Params)
@@ -1081,16 +1098,11 @@ def _make_raycast(ray, Params, finish=False, unroll_wide=False, **options):
                 for j in range(2):
                     best, hb = resolve(O, D, rows, items, slot(k, j), cull, lo, hi, near, far, best, hb)
             elif k != REDO:
-                if wp.static(unroll_wide):
-                    for j in range(FILTER_SLOTS):
-                        best, hb = resolve(O, D, rows, items, wide_slot(k, i, depth, bary, j), cull, lo, hi, near,
-                                           far, best, hb)
-                else:
-                    j = int(0)
-                    while j < FILTER_SLOTS:
-                        best, hb = resolve(O, D, rows, items, wide_slot(k, i, depth, bary, j), cull, lo, hi, near,
-                                           far, best, hb)
-                        j += 1
+                j = int(0)
+                while j < FILTER_SLOTS:
+                    best, hb = resolve(O, D, rows, items, wide_slot(k, i, depth, bary, j), cull, lo, hi, near,
+                                       far, best, hb)
+                    j += 1
             else:  # traversed exactly (within the limit the first launch reached)
                 limit = wp.float32(wp.inf)
                 if wp.static(finish):
