@@ -197,22 +197,33 @@ class DeviceMesh:
 
     def rows32(self):
         """(3 items,) vec4f Warp array for the float32-filtered ray caster: BVH item r's triangle
-        as rows 3r, 3r + 1, 3r + 2: X0 - centre, X1 - X0, X2 - X0 (the float64 differences rounded
-        to float32), each with its L1 norm, rounded up, in w (one zero triangle when no face is
-        valid). Triangle meshes only."""
+        as rows 3r, 3r + 1, 3r + 2 (``filter_rows``; one zero triangle when no face is valid).
+        Triangle meshes only."""
         with self._lock:
             if self._rows32 is None:
                 wp = _arrays.warp()
                 X = self.vertices[self.faces[self.valid_faces]]
-                out = np.zeros((max(len(X), 1), 3, 4), np.float32)
-                with np.errstate(over="ignore", invalid="ignore"):
-                    for k, w in enumerate((X[:, 0] - self.centre, X[:, 1] - X[:, 0], X[:, 2] - X[:, 0])):
-                        w32 = w.astype(np.float32)  # beyond float32's range: inf, the filter's unsure case
-                        out[:len(X), k, :3] = w32
-                        n = np.abs(w32.astype(np.float64)).sum(1) * (1.0 + 2.0 ** -20)
-                        out[:len(X), k, 3] = np.nextafter(n.astype(np.float32), np.float32(np.inf))
+                out = filter_rows(X, self.centre) if len(X) else np.zeros((1, 3, 4), np.float32)
                 self._rows32 = wp.array(out.reshape(-1, 4), dtype=wp.vec4f, device=self.device)
             return self._rows32
+
+
+def filter_rows(X: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """(m, 3, 4) float32 rows of the float32 ray filter (``kernels/mesh.py`` ``_LEAF_STEP``) for
+    (m, 3, 3) float64 triangles X: X0 - centre, X1 - X0, X2 - X0 (the float64 differences rounded
+    to float32; beyond float32's range: inf, the filter's unsure case), each with its L1 norm in w,
+    rounded up and at least ``FILTER_MIN_NORM`` (so that the filter's allowance also covers
+    underflow, whose errors are absolute; a larger norm only makes the filter more cautious)."""
+    km = _kernels()
+    out = np.zeros((len(X), 3, 4), np.float32)
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k, w in enumerate((X[:, 0] - centre, X[:, 1] - X[:, 0], X[:, 2] - X[:, 0])):
+            w32 = w.astype(np.float32)
+            out[:, k, :3] = w32
+            n = np.abs(w32.astype(np.float64)).sum(1) * (1.0 + 2.0 ** -20)
+            n32 = np.nextafter(n.astype(np.float32), np.float32(np.inf))
+            out[:, k, 3] = np.maximum(n32, np.float32(km.FILTER_MIN_NORM))
+    return out
 
 
 def prepare_mesh(vertices: Any, faces: Any = None, *, device: str | None = None,

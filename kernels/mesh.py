@@ -706,6 +706,15 @@ def exact_cast(O: wp.vec3d, D: wp.vec3d, rows: wp.array2d(dtype=wp.float64), ite
 #: the float64 watertight test's, in world magnitudes, ``filter_ray``), kept at its former 4 x 64.
 FILTER_KAPPA = 16.0
 FILTER_KAPPA64 = 256.0
+#: The least L1 norm the filter's rows hold (``camkernels.mesh.filter_rows``). The bounds above are
+#: relative; a product below 2^-126 (or an input rounded to a subnormal) errs by up to 2^-150
+#: absolutely instead. Errors not multiplied by a norm (at most 9 of them a term) are covered by
+#: the allowances' constant pad (tiny, 1e-37); the others are 2^-150 times a norm at most twice
+#: (in U: 2 |T|_1 from e x e2; in det: 2 |e1|_1; in S: 2 |e2|_1 from T x e1), and with every
+#: norm, |a|_1 included, at least 2^-60 the slack of the allowance exceeds them (S's, the least:
+#: 7u 2^-60 2^-60 |e2|_1 against 2^-149 |e2|_1). Without it a face with an edge of 10^-42
+#: next to one of 10^8 could be rejected where it is hit (found in review, 2026-12-13).
+FILTER_MIN_NORM = 2.0 ** -60
 _U32 = 2.0 ** -24
 _U64 = 2.0 ** -53
 #: Marks, in ``face``, a pixel the filtered caster's first launch leaves to the exact traversal

@@ -1,16 +1,22 @@
 """The float32 ray filter's error bound (``kernels/mesh.py`` ``FILTER_KAPPA``), checked against
 exact rational arithmetic: the filter's Moeller-Trumbore terms, evaluated in float32 in the
 order of ``_LEAF_STEP``, stay within the first-order bounds derived at FILTER_KAPPA, and the
-filter's allowance covers each of those bounds with room to spare. (The kernels' own tests cannot
-catch a bound that is too tight: on every scene of the suite and on bench/mesh.py's height field,
-a factor of 0.25 still gives the same buffers, because rounding errors almost never line up.)"""
+filter's allowance covers each of those bounds with room to spare; and, through the library's own
+float32 traversal, faces whose products underflow (``FILTER_MIN_NORM``). (The kernels' other
+tests cannot catch a bound that is too tight: on every scene of the suite and on bench/mesh.py's
+height field, a factor of 0.25 still gives the same buffers, because rounding errors almost
+never line up.)"""
 
 from fractions import Fraction
 
 import numpy as np
 import pytest
+import warp as wp
 
+import camkernels as ck
 from camkernels.kernels import mesh as km
+
+from _impls import DEVICES
 
 U = 2.0 ** -24
 F32 = np.float32
@@ -78,21 +84,30 @@ def _first_order(na, n1, n2, no):
     return 8 * n1 * n2, 9 * m * n2, 9 * m * n1, 9 * m * n1 * n2, 10 * n1 * n2 + 11 * m * (n1 + n2)
 
 
+#: A case found in review by a search climbing S's error: 0.896 of its first-order bound.
+S_CLIMBED = (np.array([[6.4004695895100440e+01, 1.9072828046901686e-06, 7.4502992913291255e-09],
+                       [6.4014451147450259e+01, 2.4440024142270483e-04, -5.0018676423328157e-01],
+                       [6.4092547034708005e+01, -8.0061516762438565e+00, 9.7834520761164406e-04]]),
+             np.array([-6.4056568146044498e+01, 2.4498056883405397e-04, 1.9552093639059478e-03]),
+             np.array([-0.3120980368838597, -0.8315509192583543, 0.459475662090852]))
+
+
 def test_float32_terms_stay_within_the_first_order_bounds():
     """2,000 random triangles and rays (near vertices and edges, inputs half-way between float32
-    values, triangles far from the centre): each term's error from its exact value is within the
-    bound FILTER_KAPPA's comment derives (norms of the float32 inputs, hence the 1 + 8u)."""
+    values, triangles far from the centre) and S_CLIMBED: each term's error from its exact value
+    is within the bound FILTER_KAPPA's comment derives (norms of the float32 inputs, hence the
+    1 + 8u; no underflow: sizes 10^-6 to 10^5)."""
     rng = np.random.default_rng(20261213)
     worst = 0.0
-    for _ in range(2000):
-        X, start, e64 = _case(rng)
+    for case in [S_CLIMBED, *(_case(rng) for _ in range(2000))]:
+        X, start, e64 = case
         got, norms = _float32_terms(X, start, e64)
         want = _exact_terms(X, start, e64)
         for g, w, bound in zip(got, want, _first_order(*norms), strict=True):
             err = abs(Fraction(float(g)) - w)
             assert err <= Fraction(U * bound * (1 + 8 * U)), (float(err) / (U * bound), X, start, e64)
             worst = max(worst, float(err) / (U * bound))
-    assert 0.0 < worst < 1.0
+    assert 0.5 < worst < 1.0  # S_CLIMBED's S: 0.896
 
 
 @pytest.mark.parametrize("term", ["det", "U", "V", "S", "W"])
@@ -107,3 +122,38 @@ def test_filter_allowance_covers_the_first_order_bounds(term):
         allow["W"] = allow["det"] + allow["U"] + allow["V"]
         bound = dict(zip(["det", "U", "V", "S", "W"], _first_order(na, n1, n2, no), strict=True))
         assert allow[term] >= 1.5 * bound[term], (term, allow[term] / bound[term])
+
+
+@pytest.fixture(scope="module")
+def probe():
+    """A kernel running the library's float32 ray set-up (``filter_ray``) and first-pass
+    traversal (``filter_traverse``) for one ray O + s D, s in (0, s1), centre 0."""
+    @wp.kernel(enable_backward=False, module="unique")
+    def filter_probe(bvh: wp.uint64, rows32: wp.array(dtype=wp.vec4f), O: wp.vec3d, D: wp.vec3d,
+                     s1: wp.float64, out: wp.array(dtype=wp.vec4i)):
+        org, e, rcp, kb, maxd, m32, lim = km.filter_ray(O, D, wp.float64(0.0), s1, wp.vec3d(0.0, 0.0, 0.0))
+        out[0] = km.filter_traverse(bvh, rows32, org, e, rcp, kb, 0, maxd, m32, lim)
+
+    return filter_probe
+
+
+@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("min_norm", [km.FILTER_MIN_NORM, 0.0])
+def test_filter_keeps_a_hit_face_whose_products_underflow(probe, device, min_norm, monkeypatch):
+    """A face with an edge of 4e-43 next to one of 1.6e8, hit strictly inside (barycentrics 0.29,
+    0.25) by a ray from 5.5e11 away: e x e2 underflows and |T| multiplies its absolute error
+    beyond the constant pad. With the rows' norms at least FILTER_MIN_NORM the first pass keeps
+    the face; with the norms as they are it drops it (found in review; the case is sharp)."""
+    monkeypatch.setattr(km, "FILTER_MIN_NORM", min_norm)
+    X = np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, 163362873.749874],
+                   [3.82548689418083e-43, -2.2894088883765574e-43, 0.0]]])
+    O = np.array([9.563717235452074e-44, -301427705502.71497, -459704976809.00854])
+    D = np.array([0.0, 0.5482938022445796, 0.8362857803527346])
+    rows = wp.array(ck.mesh.filter_rows(X, np.zeros(3)).reshape(-1, 4), dtype=wp.vec4f, device=device)
+    lo, hi = X[0].min(0) - 1.0, X[0].max(0) + 1.0
+    bvh = wp.Bvh(wp.array(lo[None], dtype=wp.vec3f, device=device), wp.array(hi[None], dtype=wp.vec3f, device=device))
+    out = wp.zeros(1, dtype=wp.vec4i, device=device)
+    wp.launch(probe, dim=1, inputs=[bvh.id, rows, wp.vec3d(*O), wp.vec3d(*D), 1e12, out], device=device)
+    c0, c1, over, _ = out.numpy()[0]
+    assert over == 0 and c1 == -1
+    assert (c0 == 0) == (min_norm > 0)  # kept, or (without the least norm) dropped
