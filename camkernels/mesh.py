@@ -197,18 +197,18 @@ class DeviceMesh:
 
     def rows32(self):
         """(3 items,) vec4f Warp array for the float32-filtered ray caster: BVH item r's triangle
-        as rows 3r, 3r + 1, 3r + 2 (``filter_rows``; one zero triangle when no face is valid).
+        as rows 3r, 3r + 1, 3r + 2 (``_filter_rows``; one zero triangle when no face is valid).
         Triangle meshes only."""
         with self._lock:
             if self._rows32 is None:
                 wp = _arrays.warp()
                 X = self.vertices[self.faces[self.valid_faces]]
-                out = filter_rows(X, self.centre) if len(X) else np.zeros((1, 3, 4), np.float32)
+                out = _filter_rows(X, self.centre) if len(X) else np.zeros((1, 3, 4), np.float32)
                 self._rows32 = wp.array(out.reshape(-1, 4), dtype=wp.vec4f, device=self.device)
             return self._rows32
 
 
-def filter_rows(X: np.ndarray, centre: np.ndarray) -> np.ndarray:
+def _filter_rows(X: np.ndarray, centre: np.ndarray) -> np.ndarray:
     """(m, 3, 4) float32 rows of the float32 ray filter (``kernels/mesh.py`` ``_LEAF_STEP``) for
     (m, 3, 3) float64 triangles X: X0 - centre, X1 - X0, X2 - X0 (the float64 differences rounded
     to float32; beyond float32's range: inf, the filter's unsure case), each with its L1 norm in w,

@@ -698,15 +698,16 @@ def exact_cast(O: wp.vec3d, D: wp.vec3d, rows: wp.array2d(dtype=wp.float64), ite
 #: W, so the u^2 terms, the bounds' own float32 rounding and the u64 rounding of the inputs
 #: (the unit direction e is D times 1 / |D| in float64, then rounded to float32: within u32 +
 #: 2 u64 of the exact one, a common scale of which changes no sign) are well inside the slack
-#: (observed on 20,000 random triangles near their edges, with exact rational values: at most
-#: 1.5 u). Its test rejects a triangle only where the float64 test rejects it too. (64 until
+#: (an adversarial search with exact rational values, in review: at most 0.9 of the first-order
+#: bound, S's, a case tests/test_ray_filter_bound.py keeps). Its test rejects a triangle only
+#: where the float64 test rejects it too. (64 until
 #: 2026-12-13: a 4 times wider band of unsure rays, 100,000 instead of 31,000 two-slot pixels
 #: and 1,393 instead of 133 crowded ones on bench/mesh.py's height field, 10^6 faces at 1920 x
 #: 1080.) FILTER_KAPPA64: the factor of the ray's float64 share (the start point's rounding and
 #: the float64 watertight test's, in world magnitudes, ``filter_ray``), kept at its former 4 x 64.
 FILTER_KAPPA = 16.0
 FILTER_KAPPA64 = 256.0
-#: The least L1 norm the filter's rows hold (``camkernels.mesh.filter_rows``). The bounds above are
+#: The least L1 norm the filter's rows hold (``camkernels.mesh._filter_rows``). The bounds above are
 #: relative; a product below 2^-126 (or an input rounded to a subnormal) errs by up to 2^-150
 #: absolutely instead. Errors not multiplied by a norm (at most 9 of them a term) are covered by
 #: the allowances' constant pad (tiny, 1e-37); the others are 2^-150 times a norm at most twice

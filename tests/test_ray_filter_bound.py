@@ -149,7 +149,7 @@ def test_filter_keeps_a_hit_face_whose_products_underflow(probe, device, min_nor
                    [3.82548689418083e-43, -2.2894088883765574e-43, 0.0]]])
     O = np.array([9.563717235452074e-44, -301427705502.71497, -459704976809.00854])
     D = np.array([0.0, 0.5482938022445796, 0.8362857803527346])
-    rows = wp.array(ck.mesh.filter_rows(X, np.zeros(3)).reshape(-1, 4), dtype=wp.vec4f, device=device)
+    rows = wp.array(ck.mesh._filter_rows(X, np.zeros(3)).reshape(-1, 4), dtype=wp.vec4f, device=device)
     lo, hi = X[0].min(0) - 1.0, X[0].max(0) + 1.0
     bvh = wp.Bvh(wp.array(lo[None], dtype=wp.vec3f, device=device), wp.array(hi[None], dtype=wp.vec3f, device=device))
     out = wp.zeros(1, dtype=wp.vec4i, device=device)
