@@ -1,10 +1,32 @@
-"""camkernels: depth and index buffers of point clouds and meshes through every classical camera
-model, with a numpy reference and NVIDIA Warp kernels."""
+"""camkernels: exact, deterministic depth and index buffers of point clouds and meshes through
+every classical camera model, with a numpy reference and NVIDIA Warp kernels (CPU and CUDA).
+
+Where to read on (``help(...)``):
+
+* ``camkernels.project_points`` / ``render_points`` / ``prepare_points`` (``camkernels.points``):
+  point clouds: input kinds and sharing, batches, chunked clouds, Warp outputs, prepared clouds,
+  how the kernels work, the CPU thread split.
+* ``camkernels.render_mesh`` / ``prepare_mesh`` (``camkernels.mesh``): meshes by rasterizer or ray
+  caster.
+* ``camkernels.reference``: the numpy definition of every buffer and the pixels that rounding
+  decides (``ambiguous_points`` / ``ambiguous_mesh``).
+* ``camkernels.conventions``: pixels, depth, ownership, buffer layout; ``camkernels.results``: the
+  result types.
+* ``camkernels.cameras``: the camera models; ``camkernels.cameras.registry``: one entry per
+  model and the recipe for adding one. ``camkernels.geometry``: H&Z geometry of a 3x4 ``P``.
+* ``camkernels.scenes``: the built-in default scene of ``python -m camkernels``, the tests and
+  the benchmarks.
+
+Layout: ``camkernels/`` holds the host code (models in ``camkernels/cameras/``, the reference in
+``camkernels/reference/``); ``kernels/``, installed as ``camkernels.kernels``, the Warp kernels,
+its file names mirroring ``camkernels/`` (``kernels/cameras/<model>.py`` is the Warp twin of
+``camkernels/cameras/<model>.py``).
+"""
 
 from . import conventions, geometry, reference, scenes
-from .cameras import (AffineCamera, Camera, LineCamera, LinearPushbroom, Orthographic,
-                      ParaPerspective, Pinhole, ProjectiveCamera, ScaledOrthographic,
-                      WeakPerspective)
+from . import cameras
+from .cameras import *  # noqa: F401,F403  every registered camera class
+from .cameras import Camera
 from .mesh import DeviceMesh, prepare_mesh, render_mesh
 from .points import DevicePoints, prepare_points, project_points, render_points
 from .results import MeshBuffers, PointBuffers, Projection
@@ -12,7 +34,6 @@ from .results import MeshBuffers, PointBuffers, Projection
 __version__ = "0.1.0"
 
 __all__ = [
-    "Camera", "Pinhole", "ProjectiveCamera", "Orthographic", "ScaledOrthographic",
-    "WeakPerspective", "ParaPerspective", "AffineCamera", "LinearPushbroom", "LineCamera",
+    "Camera", *cameras.CLASSES,
     "project_points", "render_points", "prepare_points", "DevicePoints", "render_mesh", "prepare_mesh", "DeviceMesh", "Projection", "PointBuffers", "MeshBuffers", "geometry", "conventions", "reference", "scenes",
 ]

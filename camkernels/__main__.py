@@ -57,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
         d = res.depth[filled]
         rng = f"{d.min():7.3f}..{d.max():<7.3f}" if d.size else "empty".rjust(17)
         V, F = (V2, F2) if line else (V3, F3)
-        method = "raster" if cam.kind in _mesh.RASTER_KINDS else "raycast"
+        method = "raster" if cam.model.raster else "raycast"
         _mesh.render_mesh(V, F, cam, 8, None if line else 8, device=args.device)  # compile
         t3 = time.perf_counter()
         mres = _mesh.render_mesh(V, F, cam, args.width, h, device=args.device)

@@ -3,7 +3,25 @@
 All functions take ``P`` as a (3, 4) real array, work in float64 and validate their input
 (``ValueError``/``TypeError`` naming the argument). Homogeneous points are returned as arrays with
 the homogeneous coordinate last. Notation: ``m^i`` are the rows of ``M``, ``p_j`` the columns of
-``P``, ``P^i`` its rows.
+``P``, ``P^i`` its rows. Scale-invariant quantities are computed from ``P`` divided by its largest
+entry, so that ``1e150 * P`` gives the same answers as ``P``.
+
+* Centre and directions: :func:`camera_center` (null space by the four-determinant form:
+  ``(C, 1)`` finite, ``(d, 0)`` at infinity), :func:`viewing_direction`, :func:`principal_axis`
+  (``det(M) m^3``, towards the front), :func:`principal_point` (``M m^3``).
+* Planes and points: :func:`principal_plane`, :func:`axis_planes`, :func:`column_points`
+  (vanishing points of the axes, image of the origin), :func:`vanishing_point` (``M d``),
+  :func:`vanishing_line` (``M^-T n``).
+* Depth and back-projection: :func:`depth` (H&Z eq. 6.15), :func:`pseudo_inverse`
+  (``P+ = P^T (P P^T)^-1``), :func:`back_project` (rays ``P+ x + lam C``; finite form
+  ``M^-1 (mu x - p4)``).
+* Decomposition: :func:`rq`, :func:`decompose` (``P ~ K [R | t]``, positive diagonal K,
+  ``det R = +1``), :func:`classify` (finite / affine / infinite, ``SINGULAR_TOL``),
+  :func:`affine_approximation` (``P_inf``, error ``(D / d0)(x_proj - x0)``).
+* Poses: :func:`look_at`. Validation: :func:`as_projection_matrix` (rank 3, finite).
+
+``tests/test_geometry.py`` checks each against the theory on random cameras, including the
+large-focal-length equivalence (scaling K's first rows by N scales the image by N).
 """
 
 from __future__ import annotations

@@ -1,13 +1,70 @@
-"""Point clouds through the Warp kernels: bulk projection and depth/index buffers.
+"""Point clouds through the Warp kernels: bulk projection and depth/index (k-)buffers.
 
-Same arguments, results and semantics as ``camkernels.reference`` (the tests hold the two
-pixel-equal); see the README's conventions.
+``project_points`` and ``render_points`` take the arguments of their numpy twins
+(``camera.project``, ``camkernels.reference.render_points``) and return the same result types with
+the same contents: bit for bit, except at the pixels ``reference.ambiguous_points`` marks. The
+conventions (pixels, depth, ownership, buffer layout) are in README and ``camkernels.conventions``.
+
+Inputs. ``points`` is (N, 3) ((N, 2) for the line camera) float16, float32 or float64: a numpy
+array (read in place on the CPU, copied to a GPU a chunk at a time), a Warp array (2D, or
+``vec3f`` / ``vec3d``) or any DLPack tensor (torch, JAX, CuPy), shared without a copy when it lives
+on ``device`` (else copied a chunk at a time), or a ``DevicePoints``. float16 is converted exactly to a float32 copy; wider floats
+(numpy ``longdouble``) raise TypeError, as float64 would round them. Points with a non-finite
+coordinate are skipped. ``device`` defaults to the input's device, else "cpu".
+
+Batches. A sequence of M cameras of one model is one launch over (M, N): the points are read
+once per chunk, never copied per camera, and every output gains a leading M.
+
+Chunks. One launch takes at most ``MAX_CHUNK`` = 2**31 - 1 points (the key's index word and
+Warp's launch size); ``chunk_size`` sets fewer. numpy clouds stream to the device chunk by chunk,
+so clouds larger than device memory or beyond 2**32 points work, and DLPack tensors that slice
+(torch, JAX, CuPy) are shared a chunk at a time; a Warp array holds at most 2**31 - 1 rows.
+``index`` is the global int64 index, and chunks merge by (depth, global index), so chunked and
+single-pass results are identical.
+
+Outputs. Read-only numpy arrays by default; ``as_numpy=False`` returns Warp arrays on ``device``,
+so GPU pipelines do not round-trip. Warp keeps byte strides as int32, so a Warp result whose
+stride would reach 2**31 bytes (a batch of M >= 2 with H * W * k >= 2**28; ``project_points`` of a
+list of cameras with N >= 2**27) raises ValueError before any work. numpy results have no such
+limit (``project_points`` then projects camera by camera).
+
+Prepared clouds. ``prepare_points`` uploads a cloud (N <= ``MAX_PREPARED`` = 2**30 - 1) once and
+stores it sorted along a Morton curve (``DevicePoints``); pass it as ``points`` to any number of
+renders and projections through any camera. Each stored point keeps its original index, which
+keys, ties and outputs use, so the results are the array's, bit for bit. It pays when many points
+share pixels: neighbouring threads then project to neighbouring pixels, so the key buffer's reads
+hit the caches, and a thread's run of consecutive points often lands in one pixel. A cloud
+already in spatial order (as scans often are) gets most of this as a plain array.
+``DevicePoints.prepare_ms`` reports the upload and sort (figures: bench/RESULTS.md).
+
+How it works (``camkernels.kernels.points``, ``keys``). One thread per (camera, point)
+evaluates the model's two stages (``kernels/cameras/<model>.py``, mirroring
+``camkernels/cameras/<model>.py``) in float64, rounds the depth to float32 and forms an int64 key:
+the float32 depth's bits made order-preserving (negative depths of affine cameras included) times
+2**32 plus the point's index. An early depth test (read, compare, skip) precedes ``atomic_min``
+into each covered pixel; a k-buffer (k <= 64) is an atomic-min cascade (each slot keeps the
+smaller key and passes the larger on), so its contents, sorted by (depth, index) and padded with
++inf / -1, do not depend on the order of the atomics. One camera with k = 1 and radius 0 has
+kernels of their own (``RENDER1``): each thread takes a run of ``POINTS_PER_THREAD`` consecutive
+points, and those of a run that land in one pixel cost one early test and one insert; for a
+prepared cloud
+(``RENDER1_PREPARED``) a point's original index is read only when its depth can win the pixel's
+early test or breaks a tie inside a run. A resolve pass decodes the keys into depth and index.
+The kernels compile without floating-point contraction and evaluate the same expressions in the
+same order as numpy, so CPU, CUDA and the reference agree bit for bit.
+
+CPU. Warp runs a CPU launch on one thread, so on ``device="cpu"`` every large launch is split
+into ranges run concurrently on all cores (``CAMKERNELS_CPU_THREADS=n`` sets how many). A range
+gets its own key buffer once it has about a point per pixel slot (the extra buffers at most 1 GiB
+together), and the buffers merge by elementwise min, so the results do not depend on the number
+of threads. GPU launches are never split.
 """
 
 from __future__ import annotations
 
 import time
 from functools import partial
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -25,9 +82,8 @@ GRID_SAMPLE = 65536
 #: Points each thread of a one-camera k = 1 render takes in a row, by device kind and input: a run
 #: of them in one pixel (consecutive points of a spatially sorted cloud) costs one early depth test
 #: and at most one atomic, instead of all of them at once passing the stale test and queueing
-#: atomics on one key. H100, 10^8 points into 1920x1080 (bench/RESULTS.md): a prepared surface
-#: cloud 0.78 ms at 4 against 1.22 at 1; an array in random order 1.07-1.08 ms at 2, 1.09-1.12 at
-#: 1, 1.22-1.24 at 4 (its runs never share a pixel, and longer ones coalesce worse).
+#: atomics on one key. On a GPU an array in random order takes 2 (its runs rarely share a pixel,
+#: and longer ones coalesce worse); chosen by measurement, bench/RESULTS.md.
 POINTS_PER_THREAD = {"cpu": {"array": 4, "prepared": 4}, "cuda": {"array": 2, "prepared": 4}}
 
 
@@ -167,6 +223,14 @@ def _gather(src, ids, out, n: int, dev: str) -> None:
 def prepare_points(points: Any, *, dim: int = 3, device: str | None = None) -> DevicePoints:
     """Upload and spatially sort a point cloud once for many renders (``DevicePoints``).
 
+    The points are stored along a Morton curve (a 1024^3 grid, 32768^2 for 2D clouds, over the
+    0.1-99.9 percentile box of a ``GRID_SAMPLE``-point sample; non-finite points last), each with
+    its original index (``DevicePoints.order``), which keys, ties and outputs use. Pass the result
+    as ``points`` to ``render_points`` / ``project_points`` (any camera, batch, k, radius or
+    chunk size): the buffers are the array's, bit for bit, and faster when many points share
+    pixels, since neighbouring threads then write neighbouring pixels. ``DevicePoints.prepare_ms``
+    reports the upload and sort (figures: bench/RESULTS.md).
+
     Args:
         points: (N, 3) float32/float64 world points ((N, 2) with ``dim=2`` for the line
             camera), N <= 2**30 - 1: numpy, Warp array or DLPack tensor (float16 is converted
@@ -175,8 +239,7 @@ def prepare_points(points: Any, *, dim: int = 3, device: str | None = None) -> D
         device: Warp device; default the input's device, else "cpu".
 
     Returns:
-        ``DevicePoints`` for ``render_points`` / ``project_points``: the same buffers as the
-        array gives, faster when many points share pixels.
+        ``DevicePoints`` on ``device``, kept there for any number of calls.
     """
     return DevicePoints(points, dim=dim, device=device)
 
@@ -216,22 +279,22 @@ def project_points(points: Any, camera: Any, *, near: float | None = None,
                    far: float | None = None, device: str | None = None,
                    as_numpy: bool = True) -> Projection:
     """Project world points through a camera (or a batch of cameras of one model) on a Warp
-    device. The numpy twin is ``camera.project``.
+    device: the same numbers as the numpy twin ``camera.project``, bit for bit.
 
     Args:
         points: (N, 3) float16/float32/float64 world points ((N, 2) for the line camera),
             N <= 2**31 - 1: a numpy array, a Warp array, or a DLPack tensor such as a torch
             tensor (shared, not copied, when it is on ``device``; float16 ones are converted
             exactly to a float32 copy), or a ``DevicePoints`` (results in the original order).
-        camera: a camera model or a sequence of cameras of one model.
+        camera: a camera model, or a sequence of M cameras of one model (one launch over (M, N)).
         near, far: optional inclusive depth range for ``valid``.
         device: Warp device ("cpu", "cuda:0"); default: the input's device, else "cpu".
-        as_numpy: return numpy arrays (default) or Warp arrays on ``device``.
+        as_numpy: read-only numpy arrays (default) or Warp arrays on ``device``.
 
     Returns:
-        ``Projection``: uv float64 (N, 2) (line camera (N,)), depth float64 (N,) in the model's
-        depth, valid bool (N,); a leading M for a batch. uv is NaN where the model does not
-        image the point.
+        ``Projection``: uv float64 (N, 2) pixels (line camera (N,)), NaN where the model does not
+        image the point; depth float64 (N,) in the model's depth; valid bool (N,); a leading M
+        for a batch (``uv[m, n]`` is point n through camera m).
 
     Raises:
         ValueError: with ``as_numpy=False``, for a batch whose (M, N, 2) uv array would have a
@@ -334,108 +397,173 @@ def render_points(points: Any, camera: Any, width: int, height: int | None, *,
                   chunk_size: int | None = None, as_numpy: bool = True) -> PointBuffers:
     """Depth and index buffers of a point cloud, on a Warp device (CPU or CUDA).
 
-    One pass per chunk: each drawable point's key ``(depth32, index)`` goes into the pixels it
-    covers by ``atomic_min`` (an atomic-min cascade for k > 1) after an early depth test, then a
-    resolve pass decodes the keys. Chunks are merged by (depth, global index), so results are
-    identical to a single pass. Semantics as ``reference.render_points``.
+    Each drawable point's key ``(depth32, index)`` goes by ``atomic_min`` into the pixels it
+    covers (the k smallest for k > 1), then a resolve pass decodes the keys: nearest float32 depth
+    wins, ties go to the lower index, on every device. Semantics and results as
+    ``reference.render_points`` (bit for bit outside ``reference.ambiguous_points``); how the
+    kernels work, and the CPU thread split (``CAMKERNELS_CPU_THREADS``): ``help(camkernels.points)``.
 
     Args:
-        points: (N, 3) float16/float32/float64 world points ((N, 2) for the line camera):
-            numpy, Warp array or DLPack tensor (torch; float16 ones are converted exactly to a
-            float32 copy); non-finite points are skipped. N is unbounded for numpy arrays and
-            for DLPack tensors that slice (torch, JAX, CuPy: shared a chunk at a time); a Warp
-            array holds at most 2**31 - 1 rows. A ``DevicePoints`` from :func:`prepare_points`
-            gives the same buffers, faster on large clouds.
-        camera: a camera model, or a sequence of M cameras of one model (one launch over (M, N),
-            the points read once per chunk, never copied per camera).
+        points: (N, 3) float16/float32/float64 world points ((N, 2) for the line camera); points
+            with a non-finite coordinate are skipped.
+
+            * numpy array: read in place on the CPU, copied to a GPU a chunk at a time; N
+              unbounded.
+            * Warp array (2D, or ``vec3f`` / ``vec3d``), at most 2**31 - 1 rows, or any DLPack
+              tensor (torch, JAX, CuPy): shared without a copy when it lives on ``device``, else
+              copied a chunk at a time; a DLPack tensor that slices may exceed 2**31 - 1 rows.
+            * ``DevicePoints`` from :func:`prepare_points`: uploaded and spatially sorted once;
+              the same buffers bit for bit, faster when many points share pixels.
+
+            float16 is converted exactly to a float32 copy; wider floats (numpy ``longdouble``)
+            raise TypeError.
+        camera: a camera model, or a sequence of M cameras of one model: one launch over (M, N),
+            the points read once per chunk and never copied per camera; outputs gain a leading M.
         width, height: image size in pixels (line camera: ``height`` None or 1).
-        radius: splat radius in pixels (0: the pixel containing the projection).
-        k: points kept per pixel, nearest first (1 to 64).
-        near, far: inclusive depth clip range.
-        device: Warp device; default the input's device, else "cpu".
-        chunk_size: points per launch (default: all, at most 2**31 - 1); numpy input is copied
-            to the device chunk by chunk, so clouds larger than device memory stream through.
-        as_numpy: numpy results (default) or Warp arrays on ``device``.
+        radius: splat radius in pixels. 0: the pixel containing the projection,
+            ``(floor(u), floor(v))``; > 0: every pixel whose centre is within ``radius``.
+        k: points kept per pixel, 1 to 64: the k nearest, sorted by (depth32, index), empty slots
+            (``+inf`` / ``-1``) last; never a silent overflow.
+        near, far: inclusive depth clip range (default unbounded).
+        device: Warp device ("cpu", "cuda:0"); default the input's device, else "cpu".
+        chunk_size: points per launch (default all, at most 2**31 - 1). Chunks merge by (depth,
+            global index): the buffers equal a single pass's, and clouds larger than device
+            memory stream through.
+        as_numpy: read-only numpy results (default), or Warp arrays on ``device`` (no round trip
+            to the host for GPU pipelines).
 
     Returns:
-        ``PointBuffers``: depth float32 ``+inf`` empty, index int64 (global point index) ``-1``
-        empty, shape ``([M,] H, W[, k])`` (line camera ``([M,] W[, k])``).
+        ``PointBuffers``: ``depth`` float32 (``+inf`` empty) and ``index`` int64 (the point's
+        global index in ``points``, ``-1`` empty), shape ``([M,] H, W[, k])`` (line camera
+        ``([M,] W[, k])``): ``index[m, y, x, j]`` is the j-th nearest point in row y, column x of
+        camera m.
 
     Raises:
-        ValueError: with ``as_numpy=False``, for a shape whose int64 index array would have a
-            stride of 2**31 bytes or more (a batch of M >= 2 with H * W * k >= 2**28), which
-            Warp cannot index (its strides are int32); checked before any work. Pass
-            ``as_numpy=True`` or fewer cameras per call.
+        ValueError: bad arguments (named); M * H * W * k of 2**31 slots or more; with
+            ``as_numpy=False``, a shape whose int64 index array would have a stride of 2**31
+            bytes or more (a batch of M >= 2 with H * W * k >= 2**28), which Warp cannot index
+            (its strides are int32). Both are checked before any work: pass ``as_numpy=True`` or
+            fewer cameras per call.
+        TypeError: points of an unsupported kind or dtype.
     """
+    args, pts, order, dev, chunk = _validate_render(points, camera, width, height, radius, k, near, far,
+                                                    device, chunk_size, as_numpy)
+    plan = _plan_render(args, order, dev)
+    n = _arrays.n_rows(pts)
+    depth = index = None
+    for start in range(0, n, chunk):
+        stop = min(n, start + chunk)
+        keys = _draw_chunk(plan, pts, order, start, stop)
+        # a chunk's keys hold launch-local indices, a prepared cloud's global ones already
+        depth, index = _resolve_chunk(plan, keys, start if order is None else 0, depth, index)
+    if depth is None:  # no points: empty buffers
+        depth, index = _resolve_chunk(plan, plan.bufs[0], 0, None, None)
+    shape = args.shape()
+    return PointBuffers(depth=_arrays.finish(depth, shape, as_numpy, "render_points"),
+                        index=_arrays.finish(index, shape, as_numpy, "render_points"))
+
+
+def _validate_render(points, camera, width, height, radius, k, near, far, device, chunk_size, as_numpy):
+    """render_points' arguments checked before any work: (RenderArgs, points input, order or
+    None, device, points per chunk)."""
     args = _render_args.render_args(camera, width, height, radius=radius, k=k, near=near, far=far)
-    as_numpy = _checks.flag(as_numpy, "as_numpy")
-    if not as_numpy:  # before any work: the int64 index buffer is the widest
+    if not _checks.flag(as_numpy, "as_numpy"):  # the int64 index buffer is the widest
         _arrays.check_output(args.shape(), 8, "render_points")
-    dim = args.cameras[0].world_dim
-    pts, order, dev = _points_arg(points, dim, device, args.cameras[0])
-    n, m = _arrays.n_rows(pts), len(args.cameras)
+    pts, order, dev = _points_arg(points, args.cameras[0].world_dim, device, args.cameras[0])
+    m = len(args.cameras)
     slots = m * args.height * args.width * args.k
     if slots > 2**31 - 1:
         raise ValueError(f"cameras x height x width x k must be < 2**31 slots, got {slots}: "
                          "render the batch in parts")
     chunk = MAX_CHUNK if chunk_size is None else _checks.positive_int(chunk_size, "chunk_size",
                                                                        maximum=MAX_CHUNK)
-    chunk = max(1, min(chunk, MAX_CHUNK // m))
-    wp = _arrays.warp()
-    kc, kp = _kernels()
+    return args, pts, order, dev, max(1, min(chunk, MAX_CHUNK // m))
+
+
+@dataclass
+class _RenderPlan:
+    """What every chunk of a render_points call shares: the arguments, device, kernel and its
+    camera parameters, and the key buffers (one per CPU range; the first is the result)."""
+
+    args: _render_args.RenderArgs
+    device: str
+    slots: int
+    kernel: Any
+    per: int  # points a thread takes (RENDER1 kernels), 0 for the general kernel
+    cam0: Any  # one camera's parameters, by value
+    cams: Any  # a batch's parameter array (empty for one camera)
+    bufs: list
+    spare: Any = None  # the k-buffer merge's scratch buffer
+    tmp: Any = None  # (chunk depth, chunk index, merged depth, merged index) of chunked renders
+
+
+def _plan_render(args, order, dev: str) -> _RenderPlan:
+    """The kernel for this render (``RENDER1`` for one camera, k = 1 and radius 0, else the
+    general ``RENDER``) and the first key buffer."""
+    _, kp = _kernels()
+    m = len(args.cameras)
+    slots = m * args.height * args.width * args.k
+    simple = args.k == 1 and args.radius == 0.0 and m == 1
+    per = POINTS_PER_THREAD[_device_kind(dev)]["array" if order is None else "prepared"] if simple else 0
+    kernels = (kp.RENDER1 if order is None else kp.RENDER1_PREPARED) if simple else kp.RENDER
     # one camera goes by value (its parameters then sit in the kernel's constant bank)
-    cam0 = kernel_params(args.cameras[0])
-    cams = _camera_array(args.cameras if m > 1 else (), dev, args.cameras[0].kind)
-    keys = kp.empty_keys(slots, dev)
-    depth = wp.empty(slots, dtype=wp.float32, device=dev)
-    index = wp.empty(slots, dtype=wp.int64, device=dev)
-    if n == 0:
-        _resolve(keys, 0, depth, index, dev)
-    tmp = None
-    bufs = [keys]
-    spare = None
-    for start in range(0, n, chunk):
-        stop = min(n, start + chunk)
-        arr = _arrays.rows(pts, start, stop, dev)
-        # on the CPU, ranges of the launch run on all cores, each into its own key buffer
-        # (worth it once each range has about a point per slot; extra keys within EXTRA_KEY_BYTES)
-        parts = _cpu.ranges(m * (stop - start), dev, min_work=max(_cpu.MIN_WORK, slots),
-                            most=_cpu.most_key_buffers(slots))
-        while len(bufs) < len(parts):
-            bufs.append(kp.empty_keys(slots, dev))
-        if start > 0:
-            for b in bufs:
-                b.fill_(int(np.iinfo(np.int64).max))
-        if len(parts) > 1 and args.k > 1 and spare is None:
-            spare = wp.empty_like(keys)
-        perm = _no_order(dev) if order is None else order if stop - start == n else order[start:stop]
-        kind = args.cameras[0].kind, arr.dtype
-        if args.k == 1 and args.radius == 0.0 and m == 1:  # RENDER1: one camera
-            per = POINTS_PER_THREAD[_device_kind(dev)]["array" if order is None else "prepared"]
-            kern = kp.RENDER1[kind] if order is None else kp.RENDER1_PREPARED[kind]
-            launches = [partial(wp.launch, kern, dim=-(-(b - a) // per),
-                                inputs=[arr, perm, cam0, args.width, args.height, args.near,
-                                        args.far, a, b, per, buf], device=dev)
-                        for (a, b), buf in zip(parts, bufs)]
-        else:
-            launches = [partial(wp.launch, kp.RENDER[kind], dim=b - a,
-                                inputs=[arr, perm, cam0, cams, args.width, args.height, args.k,
-                                        args.radius, args.near, args.far, a, buf], device=dev)
-                        for (a, b), buf in zip(parts, bufs)]
-        _cpu.run(launches, [kp], dev)
-        _cpu.merge_keys(bufs[:len(parts)], args.k, spare, dev)
-        if start == 0:
-            _resolve(keys, 0, depth, index, dev)
-            continue
-        if tmp is None:
-            tmp = (wp.empty_like(depth), wp.empty_like(index), wp.empty_like(depth),
-                   wp.empty_like(index))
-        cd, ci, od, oi = tmp
-        # a sorted cloud's keys hold global indices already
-        _resolve(keys, start if order is None else 0, cd, ci, dev)
-        wp.launch(kp.merge, dim=slots // args.k, inputs=[depth, index, cd, ci, args.k, od, oi],
-                  device=dev)
-        depth, index, tmp = od, oi, (cd, ci, depth, index)
-    shape = args.shape()
-    return PointBuffers(depth=_arrays.finish(depth, shape, as_numpy, "render_points"),
-                        index=_arrays.finish(index, shape, as_numpy, "render_points"))
+    return _RenderPlan(args=args, device=dev, slots=slots, kernel=kernels, per=per,
+                       cam0=kernel_params(args.cameras[0]),
+                       cams=_camera_array(args.cameras if m > 1 else (), dev, args.cameras[0].kind),
+                       bufs=[kp.empty_keys(slots, dev)])
+
+
+def _draw_chunk(plan: _RenderPlan, pts, order, start: int, stop: int):
+    """Draw points [start, stop) into the plan's key buffers and merge them into the first,
+    which it returns. On the CPU, ranges of the launch run on all cores, each into its own key
+    buffer (worth it once each range has about a point per slot; the extra buffers bounded by
+    ``_cpu.EXTRA_KEY_BYTES``)."""
+    wp = _arrays.warp()
+    _, kp = _kernels()
+    args, dev, m = plan.args, plan.device, len(plan.args.cameras)
+    arr = _arrays.rows(pts, start, stop, dev)
+    parts = _cpu.ranges(m * (stop - start), dev, min_work=max(_cpu.MIN_WORK, plan.slots),
+                        most=_cpu.most_key_buffers(plan.slots))
+    while len(plan.bufs) < len(parts):
+        plan.bufs.append(kp.empty_keys(plan.slots, dev))
+    if start > 0:
+        for b in plan.bufs:
+            b.fill_(kp.EMPTY_KEY)
+    if len(parts) > 1 and args.k > 1 and plan.spare is None:
+        plan.spare = wp.empty_like(plan.bufs[0])
+    perm = _no_order(dev) if order is None else order if stop - start == order.shape[0] else order[start:stop]
+    kern = plan.kernel[args.cameras[0].kind, arr.dtype]
+    if plan.per:
+        launches = [partial(wp.launch, kern, dim=-(-(b - a) // plan.per),
+                            inputs=[arr, perm, plan.cam0, args.width, args.height, args.near,
+                                    args.far, a, b, plan.per, buf], device=dev)
+                    for (a, b), buf in zip(parts, plan.bufs)]
+    else:
+        launches = [partial(wp.launch, kern, dim=b - a,
+                            inputs=[arr, perm, plan.cam0, plan.cams, args.width, args.height, args.k,
+                                    args.radius, args.near, args.far, a, buf], device=dev)
+                    for (a, b), buf in zip(parts, plan.bufs)]
+    _cpu.run(launches, [kp], dev)
+    _cpu.merge_keys(plan.bufs[:len(parts)], args.k, plan.spare, dev)
+    return plan.bufs[0]
+
+
+def _resolve_chunk(plan: _RenderPlan, keys, offset: int, depth, index):
+    """(depth, index) of a chunk's keys (indices + offset), merged by (depth, global index) with
+    the previous chunks' (depth, index), if any."""
+    wp = _arrays.warp()
+    _, kp = _kernels()
+    dev = plan.device
+    if depth is None:
+        depth = wp.empty(plan.slots, dtype=wp.float32, device=dev)
+        index = wp.empty(plan.slots, dtype=wp.int64, device=dev)
+        _resolve(keys, offset, depth, index, dev)
+        return depth, index
+    if plan.tmp is None:
+        plan.tmp = (wp.empty_like(depth), wp.empty_like(index), wp.empty_like(depth), wp.empty_like(index))
+    cd, ci, od, oi = plan.tmp
+    _resolve(keys, offset, cd, ci, dev)
+    wp.launch(kp.merge, dim=plan.slots // plan.args.k, inputs=[depth, index, cd, ci, plan.args.k, od, oi],
+              device=dev)
+    plan.tmp = (cd, ci, depth, index)
+    return od, oi

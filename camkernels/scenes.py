@@ -1,5 +1,12 @@
 """The built-in default scene: a deterministic point cloud and mesh, and one camera of every
-model looking at it. Used by ``python -m camkernels``, the benchmarks and the tests."""
+model looking at it. Used by ``python -m camkernels`` (which renders it through every model on
+the Warp kernels and checks the buffers against the reference), the benchmarks and the tests.
+
+``default_points(n)`` / ``default_points_2d(n)`` (line camera), ``default_mesh()`` /
+``default_polygon_2d()`` (line camera) and ``default_cameras(width, height)``, a dict keyed by
+model name. The scene fits the unit cube around the origin; the ``Orthographic`` camera is the
+theory's unscaled one (one world unit = one pixel), so it sees the scene a few pixels wide.
+"""
 
 from __future__ import annotations
 

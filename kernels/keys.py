@@ -8,7 +8,10 @@ index, whatever the order of the atomics.
 
 import warp as wp
 
-EMPTY = wp.constant(wp.int64(0x7FFFFFFFFFFFFFFF))
+#: The key of an empty slot (the largest int64), as a Python int for buffer fills and as a
+#: kernel constant.
+EMPTY_KEY = 0x7FFFFFFFFFFFFFFF
+EMPTY = wp.constant(wp.int64(EMPTY_KEY))
 _LOW = wp.constant(wp.int64(0xFFFFFFFF))
 _WORD = wp.constant(wp.int64(0x100000000))
 _MAG = wp.constant(wp.int32(0x7FFFFFFF))

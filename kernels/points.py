@@ -10,8 +10,10 @@ atomics, so every device gives the same buffers.
 import numpy as np
 import warp as wp
 
-from .cameras import KINDS, WORLD_DIM
-from .keys import EMPTY, HALF, ONE, ZERO, depth_key, finite, finite32, key_depth, key_index
+from camkernels.cameras.registry import MODELS
+
+from .cameras import KINDS
+from .keys import EMPTY, EMPTY_KEY, HALF, ONE, ZERO, depth_key, finite, finite32, key_depth, key_index
 
 # IEEE operations exactly as written, no fused multiply-add: CPU and CUDA (and the numpy
 # reference, which evaluates the same expressions in the same order) agree bit for bit.
@@ -145,15 +147,24 @@ def _point_loader(dtype, dim):
     return load
 
 
-def _make(kind: str, dtype, simple: bool = False, lazy: bool = False, **render_options):
+def _image(kind: str, dtype):
+    """The Warp function (cam, points, i) -> (u, v, depth) of point i through a camera of ``kind``:
+    the model's two stages on the point loaded as float64."""
     mod = KINDS[kind]
     Params, cam_from_world, img_from_cam = mod.Params, mod.cam_from_world, mod.img_from_cam
-    load = _point_loader(dtype, WORLD_DIM[kind])
+    load = _point_loader(dtype, MODELS[kind].world_dim)
 
     @wp.func
     def image(cam: Params, points: wp.array2d(dtype=dtype), i: int) -> wp.vec3d:
         """(u, v, depth) of point i: the model's two stages."""
         return img_from_cam(cam, cam_from_world(cam, load(points, i)))
+
+    return image
+
+
+def _make_project(kind: str, dtype):
+    """The projection kernel of a camera kind and point dtype."""
+    Params, image = KINDS[kind].Params, _image(kind, dtype)
 
     @wp.kernel(enable_backward=False)
     def project(points: wp.array2d(dtype=dtype), order: wp.array(dtype=wp.int32),
@@ -173,36 +184,14 @@ def _make(kind: str, dtype, simple: bool = False, lazy: bool = False, **render_o
         depth[ci, o] = r[2]
         valid[ci, o] = finite(r[0]) and finite(r[1]) and finite(r[2]) and r[2] >= near and r[2] <= far
 
-    if simple and not lazy:
-        @wp.kernel(enable_backward=False, **render_options)
-        def render1(points: wp.array2d(dtype=dtype), order: wp.array(dtype=wp.int32), cam: Params,
-                    width: int, height: int, near: wp.float64, far: wp.float64, t0: int,
-                    end: int, per: int, keys: wp.array(dtype=wp.int64)):
-            """k = 1, radius 0, one camera: thread t draws points t0 + t per ... up to end,
-            keeping the smallest key of a run of points in one pixel and inserting it when the
-            run ends (consecutive points of a spatially sorted cloud share pixels)."""
-            i0 = t0 + wp.tid() * per
-            run = int(-1)  # the pixel of the current run, its smallest key
-            best = EMPTY
-            for i in range(i0, i0 + wp.min(per, end - i0)):  # no int32 overflow near 2^31
-                r = image(cam, points, i)
-                j = i
-                if order.shape[0] > 0:
-                    j = order[i]
-                key = point_key(r[2], j, near, far)
-                p = pixel(r[0], r[1], width, height)
-                if p >= 0 and key != EMPTY:
-                    if p != run:
-                        keep_smaller(keys, run, best)
-                        run = p
-                        best = key
-                    elif key < best:
-                        best = key
-            keep_smaller(keys, run, best)
+    return project
 
-        return project, render1
 
-    if simple and lazy:
+def _make_render1(kind: str, dtype, prepared: bool, **render_options):
+    """The one-camera, k = 1, radius 0 render kernel: ``prepared`` reads a prepared cloud's
+    ``order`` lazily (``RENDER1_PREPARED``), else for every point (``RENDER1``)."""
+    Params, image = KINDS[kind].Params, _image(kind, dtype)
+    if prepared:
         @wp.kernel(enable_backward=False, **render_options)
         def render1(points: wp.array2d(dtype=dtype), order: wp.array(dtype=wp.int32), cam: Params,
                     width: int, height: int, near: wp.float64, far: wp.float64, t0: int,
@@ -232,8 +221,40 @@ def _make(kind: str, dtype, simple: bool = False, lazy: bool = False, **render_o
                         if original(order, i) < original(order, at):
                             at = i
             insert_run(keys, order, run, near_key, at)
+        return render1
 
-        return project, render1
+    @wp.kernel(enable_backward=False, **render_options)
+    def render1(points: wp.array2d(dtype=dtype), order: wp.array(dtype=wp.int32), cam: Params,
+                width: int, height: int, near: wp.float64, far: wp.float64, t0: int,
+                end: int, per: int, keys: wp.array(dtype=wp.int64)):
+        """k = 1, radius 0, one camera: thread t draws points t0 + t per ... up to end,
+        keeping the smallest key of a run of points in one pixel and inserting it when the
+        run ends (consecutive points of a spatially sorted cloud share pixels)."""
+        i0 = t0 + wp.tid() * per
+        run = int(-1)  # the pixel of the current run, its smallest key
+        best = EMPTY
+        for i in range(i0, i0 + wp.min(per, end - i0)):  # no int32 overflow near 2^31
+            r = image(cam, points, i)
+            j = i
+            if order.shape[0] > 0:
+                j = order[i]
+            key = point_key(r[2], j, near, far)
+            p = pixel(r[0], r[1], width, height)
+            if p >= 0 and key != EMPTY:
+                if p != run:
+                    keep_smaller(keys, run, best)
+                    run = p
+                    best = key
+                elif key < best:
+                    best = key
+        keep_smaller(keys, run, best)
+
+    return render1
+
+
+def _make_render(kind: str, dtype, **render_options):
+    """The general render kernel (any k, radius, a batch of cameras) of a kind and point dtype."""
+    Params, image = KINDS[kind].Params, _image(kind, dtype)
 
     @wp.kernel(enable_backward=False, **render_options)
     def render(points: wp.array2d(dtype=dtype), order: wp.array(dtype=wp.int32), cam0: Params,
@@ -258,7 +279,7 @@ def _make(kind: str, dtype, simple: bool = False, lazy: bool = False, **render_o
             j = order[i]
         draw(r[0], r[1], r[2], ci, j, width, height, k, radius, near, far, keys)
 
-    return project, render
+    return render
 
 
 @wp.func
@@ -317,22 +338,15 @@ def _make_sorting(dtype):
     return morton, gather
 
 
-#: Register cap of the render kernels on CUDA: uncapped they take 46-54 registers, which leaves
-#: 62.5% occupancy; at 40 the pinhole kernels do not spill (4 of the 12 ``RENDER`` kernels keep an
-#: 8-byte stack frame; read from the sm_90 cubins). H100, 10^8 points into 1920 x 1080, pinhole,
-#: kernel with the key fill: 1.28 ms uncapped in a module of its own, 1.04 ms at 40, 1.27 ms at
-#: 32 with spills (bench/points_probe.py --caps).
+#: Register cap of the render kernels on CUDA: uncapped they take about 50 registers, which leaves
+#: 62.5% occupancy; at 40 (75%) the pinhole kernels do not spill and run fastest, at 32 they spill
+#: (bench/RESULTS.md).
 RENDER_MAX_REGISTERS = 40
-#: The same for the ``RENDER1`` kernels (one camera, k = 1, radius 0) by camera kind, the others
-#: at ``RENDER_MAX_REGISTERS``: 32 registers give full occupancy, the most loads in flight. The
-#: pinhole kernels keep an 8-byte stack frame at 32 (none at 40) and still run faster there (H100,
-#: a prepared cloud, 4 points a thread: 0.792 against 0.803 ms, bench/RESULTS.md); the affine ones
-#: fit; the pushbroom ones would spill 32 bytes, and the other kinds' keep 16-24 bytes at 40.
-RENDER1_MAX_REGISTERS = {"pinhole": 32, "affine": 32}
+#: The ``RENDER1`` kernels (one camera, k = 1, radius 0) take the cap their camera twin declares
+#: (``RENDER1_MAX_REGISTERS``: 32, full occupancy, where the model's kernel fits), else this one.
 #: The register cap of the ``RENDER1_PREPARED`` kernels: at 32 the pinhole kernel keeps a 32-byte
-#: stack frame and runs slower than the index-reading ``RENDER1`` (H100, 10^8 prepared points into
-#: 1920 x 1080, key fill included: 0.802 against 0.784 ms), at 40 none and runs fastest (0.724 ms;
-#: the scene cloud 0.695 against 0.746 ms; bench/RESULTS.md).
+#: stack frame and runs slower than the index-reading ``RENDER1``; at 40 it keeps none and runs
+#: fastest (bench/RESULTS.md).
 RENDER1_PREPARED_MAX_REGISTERS = 40
 PROJECT = {}
 RENDER = {}
@@ -347,13 +361,13 @@ MORTON = {}
 GATHER = {}
 for _dt in (wp.float32, wp.float64):
     for _kind in KINDS:
-        PROJECT[_kind, _dt], RENDER[_kind, _dt] = _make(_kind, _dt,
-                                                        cuda_max_registers=RENDER_MAX_REGISTERS)
-        RENDER1[_kind, _dt] = _make(_kind, _dt, simple=True, lazy=False,
-                                    cuda_max_registers=RENDER1_MAX_REGISTERS.get(
-                                        _kind, RENDER_MAX_REGISTERS))[1]
-        RENDER1_PREPARED[_kind, _dt] = _make(_kind, _dt, simple=True, lazy=True,
-                                             cuda_max_registers=RENDER1_PREPARED_MAX_REGISTERS)[1]
+        PROJECT[_kind, _dt] = _make_project(_kind, _dt)
+        RENDER[_kind, _dt] = _make_render(_kind, _dt, cuda_max_registers=RENDER_MAX_REGISTERS)
+        RENDER1[_kind, _dt] = _make_render1(_kind, _dt, False,
+                                            cuda_max_registers=getattr(KINDS[_kind], "RENDER1_MAX_REGISTERS",
+                                                                       RENDER_MAX_REGISTERS))
+        RENDER1_PREPARED[_kind, _dt] = _make_render1(_kind, _dt, True,
+                                                     cuda_max_registers=RENDER1_PREPARED_MAX_REGISTERS)
     MORTON[_dt], GATHER[_dt] = _make_sorting(_dt)
 
 
@@ -406,4 +420,4 @@ def merge(ad: wp.array(dtype=wp.float32), ai: wp.array(dtype=wp.int64),
 
 def empty_keys(n: int, device) -> wp.array:
     """A key buffer of n empty slots."""
-    return wp.full(n, int(np.iinfo(np.int64).max), dtype=wp.int64, device=device)
+    return wp.full(n, EMPTY_KEY, dtype=wp.int64, device=device)

@@ -1,4 +1,4 @@
-"""CPU launches split over threads (``camkernels._cpu``): the buffers are bit-identical to one
+"""CPU launches split over threads (``camkernels.testing.cpu``): the buffers are bit-identical to one
 thread's, for every kind of kernel that is split (point keys, raster keys, per-pixel casters,
 bulk projection), and the split really happens in these tests."""
 
@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import camkernels as ck
-from camkernels import _cpu, reference
+from camkernels import reference
+from camkernels.testing import cpu as _cpu
 
 from _impls import DEVICES
 
@@ -43,7 +44,7 @@ def splits(monkeypatch):
     names = set()
     seen.names = names
     monkeypatch.setattr(_cpu, "MIN_WORK", 1)
-    monkeypatch.setattr(ck.mesh, "PIXELS_PER_SPLIT_FACE", 10**9)
+    monkeypatch.setattr(ck.raster, "PIXELS_PER_SPLIT_FACE", 10**9)
     monkeypatch.setattr(_cpu, "run", counting)
     monkeypatch.setenv("CAMKERNELS_CPU_THREADS", "3")
     return seen
@@ -121,7 +122,7 @@ def test_mesh_split_over_threads_equal_one_thread(splits, monkeypatch, model, me
     got = ck.render_mesh(V, F, cam, W, h, method=method, device="cpu")
     assert max(splits) == 3
     launched = {"share"} if method == "raster" else {"curvecast"} if model == "ParaPerspective" else (
-        {"raycast"} if model == "LineCamera" or not ck.mesh.RAY_FILTER["cpu"] else {"raycast_filtered", "raycast_resolve"})
+        {"raycast"} if model == "LineCamera" or ck.raycast.ray_caster("cpu") == "exact" else {"raycast_filtered", "raycast_resolve"})
     assert launched <= splits.names
     want = one_thread(monkeypatch, lambda: ck.render_mesh(V, F, cam, W, h, method=method,
                                                           device="cpu"))

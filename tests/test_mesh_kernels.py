@@ -9,17 +9,20 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import camkernels as ck
-from camkernels import reference
-from camkernels.kernels import mesh as km
-from camkernels.mesh import RASTER_KINDS, raster_params
+from camkernels import raycast, reference
+from camkernels.kernels import raster as kraster
+from camkernels.kernels import raycast as kraycast
+from camkernels.kernels import raycast_filtered as kfilter
+from camkernels.raster import raster_params
 
+from _compare import assert_mesh_matches
 from _impls import DEVICES
 from _strategies import MODELS, cameras, rotations, scale_for
 
 pytestmark = pytest.mark.skipif(not DEVICES, reason="no Warp device can compile kernels here")
 
 #: The devices, and the CPU once more with the exact ray caster alone (the float32-filtered one
-#: off, ``camkernels.mesh.RAY_FILTER``), for the tests that ray cast.
+#: off, ``camkernels.raycast.RAY_FILTER``), for the tests that ray cast.
 RAY_DEVICES = [*DEVICES, *([pytest.param("cpu", id="cpu-exact")] if "cpu" in DEVICES else [])]
 
 
@@ -28,32 +31,11 @@ def _ray_filter(request, monkeypatch):
     """Turn the filtered ray caster off on the CPU for the ``cpu-exact`` parameter."""
     callspec = getattr(request.node, "callspec", None)
     if callspec is not None and "cpu-exact" in callspec.id:
-        monkeypatch.setitem(ck.mesh.RAY_FILTER, "cpu", False)
+        monkeypatch.setitem(raycast.RAY_FILTER, "cpu", False)
 
 
 def methods_for(cam):
-    return ["raster", "raycast"] if cam.kind in RASTER_KINDS else ["raycast"]
-
-
-def assert_mesh_matches(V, F, cam, W, H, device, method, **kw):
-    got = ck.render_mesh(V, F, cam, W, H, device=device, method=method, **kw)
-    want = reference.render_mesh(V, F, cam, W, H, **kw)
-    amb = reference.ambiguous_mesh(V, F, cam, W, H, **kw)
-    assert got.face.shape == want.face.shape and got.bary.shape == want.bary.shape
-    assert got.face.dtype == np.int64 and got.depth.dtype == np.float32 and got.bary.dtype == np.float32
-    ok = ~amb
-    np.testing.assert_array_equal(got.face[ok], want.face[ok])
-    hit = ok & (want.face >= 0)
-    # depth equal up to float32 rounding (the rasterizer's formula differs from the reference's
-    # in the last float64 bit), barycentrics to 1e-5
-    d_got, d_want = got.depth[hit], want.depth[hit]
-    assert np.all(np.abs(d_got.view(np.int32).astype(np.int64) - d_want.view(np.int32)) <= 1)
-    np.testing.assert_allclose(got.bary[hit], want.bary[hit], atol=1e-5)
-    assert (got.bary[got.face < 0] == 0).all() and np.isposinf(got.depth[got.face < 0]).all()
-    if method == "raycast":  # the caster mirrors the reference's formulas: bit for bit
-        np.testing.assert_array_equal(d_got, d_want)
-        np.testing.assert_array_equal(got.bary[hit], want.bary[hit])
-    return got, want, amb
+    return ["raster", "raycast"] if cam.model.raster else ["raycast"]
 
 
 def random_mesh(rng, n, dim, scale):
@@ -127,7 +109,7 @@ def test_closed_mesh_seen_from_inside(device):
 def coverage(V, F, cam, W, H, device):
     """(front, back) raster coverage counts per pixel, (H, W, 2)."""
     count = wp.zeros((W * H, 2), dtype=wp.int32, device=device)
-    wp.launch(km.raster_coverage, dim=W * H,
+    wp.launch(kraster.raster_coverage, dim=W * H,
               inputs=[wp.array(V, dtype=wp.float64, device=device),
                       wp.array(np.asarray(F, dtype=np.int32), dtype=wp.int32, device=device),
                       raster_params(cam), W, H, count], device=device)
@@ -318,7 +300,7 @@ def test_raster_and_raycast_agree_on_dense_meshes(device, R, seed):
     np.testing.assert_array_equal(a.face[~amb], b.face[~amb])
 
 
-# --- regressions found in review -------------------------------------------------------------
+# --- regressions ------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("device", DEVICES)
 def test_paraperspective_faces_near_the_fold(device):
@@ -393,9 +375,9 @@ def test_ray_caster_thread_tiles_give_the_same_buffers(device, tile, monkeypatch
         batch = [cams[name], others[name]]  # two different cameras: each pixel's own ray
         two = batch[0].world_dim == 2
         Vx, Fx, h = (P2, S2, None) if two else (V, F, 23)
-        monkeypatch.setattr(km, "RAYCAST_TILE", None)
+        monkeypatch.setattr(kraycast, "RAYCAST_TILE", None)
         want = ck.render_mesh(Vx, Fx, batch, 37, h, method="raycast", device=device)
-        monkeypatch.setattr(km, "RAYCAST_TILE", tile)
+        monkeypatch.setattr(kraycast, "RAYCAST_TILE", tile)
         got = ck.render_mesh(Vx, Fx, batch, 37, h, method="raycast", device=device)
         assert (want.face >= 0).any() and not np.array_equal(want.face[0], want.face[1])
         for a in ("face", "depth", "bary"):
@@ -406,13 +388,13 @@ def test_ray_caster_thread_tiles_give_the_same_buffers(device, tile, monkeypatch
 
 
 def test_ray_caster_tiles_are_cut_to_the_image_and_fall_back_before_overflow(monkeypatch):
-    monkeypatch.setattr(km, "RAYCAST_TILE", (8, 4))
-    tiles, total = ck.mesh._ray_tiles(1, 1000, 1)  # a line camera: 8 x 1 tiles, no padding
+    monkeypatch.setattr(kraycast, "RAYCAST_TILE", (8, 4))
+    tiles, total = raycast.ray_tiles(1, 1000, 1)  # a line camera: 8 x 1 tiles, no padding
     assert tuple(tiles) == (8, 1, 125, 1000) and total == 1000
-    tiles, total = ck.mesh._ray_tiles(3, 37, 23)
+    tiles, total = raycast.ray_tiles(3, 37, 23)
     assert tuple(tiles) == (8, 4, 5, 5 * 6 * 32) and total == 3 * 960
     W = 2**29 - 7  # W x 4 pixels fit, padded to whole tiles they would not: row-major
-    tiles, total = ck.mesh._ray_tiles(1, W, 4)
+    tiles, total = raycast.ray_tiles(1, W, 4)
     assert 4 * W < 2**31 and tuple(tiles) == (W, 1, 1, 4 * W) and total == 4 * W
 
 
@@ -542,20 +524,20 @@ def test_ray_caster_far_from_the_world_origin(device):
 def _filtered_only(dm, cam, W, H, device):
     """The filtered caster's first launch alone: face holds each pixel's two possible hits
     (``slots_key``, >= 0), the first two of FILTER_SLOTS (its complement), or REDO for more."""
-    which, params = ck.mesh._ray_params([cam], device)
+    which, params = raycast.ray_params((cam,), device)
     bvh, _ = dm.bvh()
-    box = ck.mesh._ray_box(dm)
-    span = ck.mesh._ray_spans(dm, [cam], ck._render_args.render_args(cam, W, H), False)
-    tiles, total = ck.mesh._ray_tiles(1, W, H)
+    box = raycast.ray_box(dm)
+    span = raycast.ray_spans(dm, (cam,), -np.inf, np.inf)
+    tiles, total = raycast.ray_tiles(1, W, H)
     out = (wp.zeros(W * H, dtype=wp.float32, device=device), wp.zeros(W * H, dtype=wp.int64, device=device),
            wp.zeros((W * H, 3), dtype=wp.float32, device=device))
-    wp.launch(km.RAYCAST_FILTERED[which], dim=total, device=device,
+    wp.launch(kraycast.RAYCAST_FILTERED[which], dim=total, device=device,
               inputs=[wp.uint64(bvh.id), dm.rows32(), params, span, box[0], box[1], box[2], W, H, 0, tiles, 0, *out])
     return out[1].numpy().reshape(H, W)
 
 
 #: The first launch's face value of a pixel it leaves to the exact traversal.
-REDO = int(km.REDO.value)
+REDO = int(kfilter.REDO.value)
 
 
 def _slots(k):
@@ -564,7 +546,7 @@ def _slots(k):
 
 
 @pytest.mark.parametrize("device", RAY_DEVICES)
-@pytest.mark.parametrize("copies", [3, km.FILTER_SLOTS + 2])
+@pytest.mark.parametrize("copies", [3, kfilter.FILTER_SLOTS + 2])
 def test_filtered_ray_caster_leaves_crowded_pixels_to_the_exact_one(device, copies):
     """Coincident copies of a mesh (exact depth ties: every copy a possible hit): three overflow
     the first pass's two slots and fit the second pass's FILTER_SLOTS; more than FILTER_SLOTS are
@@ -580,7 +562,7 @@ def test_filtered_ray_caster_leaves_crowded_pixels_to_the_exact_one(device, copi
     # every hit pixel has copies possible hits: more than the first pass's two slots; up to
     # FILTER_SLOTS are kept for the second launch, more are left to the exact traversal (REDO)
     np.testing.assert_array_equal(first < 0, want.face >= 0)
-    np.testing.assert_array_equal(first == REDO, (want.face >= 0) & (copies > km.FILTER_SLOTS))
+    np.testing.assert_array_equal(first == REDO, (want.face >= 0) & (copies > kfilter.FILTER_SLOTS))
     assert (want.face >= 0).sum() > 100
     assert (got.face[~amb & (want.face >= 0)] < len(F0)).all()  # the first copy wins every tie
     rng = np.random.default_rng(5)
@@ -669,7 +651,7 @@ def test_ray_casters_where_float32_terms_overflow(device):
     """The default mesh 1e20 times larger (coordinates within float32's range, but the filter's
     float32 products beyond it: such a term rejects nothing, the float64 test decides), and a
     pinhole with f ~ 2e-307 (ray directions of 1.1e308 whose sum overflows float64: cast all the
-    same). Found in review."""
+    same)."""
     W, H = 24, 18
     V0, F0 = ck.scenes.default_mesh()
     S = 1e20
@@ -694,7 +676,7 @@ def test_faces_seen_edge_on_are_ambiguous(device, seed):
     """A floor whose plane contains the camera centre and the rays of pixel row 12 (seen exactly
     edge-on: its float64 'hits' there are rounding noise, outside the faces' boxes, so which face
     wins depends on the traversal) with a box on it: the reference marks those pixels ambiguous
-    and the casters equal it everywhere else. Found in review."""
+    and the casters equal it everywhere else."""
     W, H = 32, 24
     rng = np.random.default_rng(seed)
     eye = rng.uniform(-2, 2, 3) - [0.0, 0.0, 4.0]
@@ -740,8 +722,8 @@ def test_depth_map_meshes_are_watertight_on_every_pixel(device, seed):
     """Vertices exactly on the rays of pixel centres (a depth map turned into a mesh and seen by
     its own camera), so every pixel is ambiguous and none may be left out: the rasterizer covers
     each centre exactly once (front plus back count 1 on every pixel, ambiguous ones included)
-    and both methods leave no hole, so a backing plane behind never shows through. Found in
-    review: the former edge functions (c_i . p) and Moeller-Trumbore left holes there."""
+    and both methods leave no hole, so a backing plane behind never shows through (edge
+    functions of the form c_i . p, or Moeller-Trumbore, would leave holes there)."""
     rng = np.random.default_rng(seed)
     W, H = 24, 18
     R, t = ck.geometry.look_at(rng.normal(size=3) * 3, rng.normal(size=3) * 0.1)
@@ -826,7 +808,7 @@ def test_faces_crossing_the_principal_plane_get_tight_boxes(device, near):
     """Faces crossing the principal plane are boxed by the part in front of the camera (or
     beyond near), points on the principal plane opening the box towards their direction: the
     buffers still equal the reference (random faces around the camera, many crossing it), and a
-    ground plane under and behind the camera no longer makes every crossing face test the whole
+    ground plane under and behind the camera does not make every crossing face test the whole
     image (the box of such a face lies in the lower part)."""
     rng = np.random.default_rng(7)
     W, H = 40, 30
@@ -844,10 +826,10 @@ def test_faces_crossing_the_principal_plane_get_tight_boxes(device, near):
     GF = np.array([[0, 1, 2], [0, 2, 3]])
     bbox = wp.zeros(len(GF), dtype=wp.vec4i, device=device)
     tiles = wp.zeros(len(GF), dtype=wp.int64, device=device)
-    wp.launch(km.raster_setup, dim=len(GF),
+    wp.launch(kraster.raster_setup, dim=len(GF),
               inputs=[wp.array(G, dtype=wp.float64, device=device),
                       wp.array(GF.astype(np.int32), dtype=wp.int32, device=device),
-                      wp.array([raster_params(cam)], dtype=km.RasterCam, device=device), W, H,
+                      wp.array([raster_params(cam)], dtype=kraster.RasterCam, device=device), W, H,
                       -np.inf if near is None else near, np.inf, 0, 0, bbox, tiles], device=device)
     b = bbox.numpy()
     want = reference.render_mesh(G, GF, cam, W, H, near=near)
@@ -857,3 +839,40 @@ def test_faces_crossing_the_principal_plane_get_tight_boxes(device, near):
         if tiles.numpy()[f]:
             assert b[f][2] >= rows.min() - 1  # not the whole image: the box starts near the horizon
     assert_mesh_matches(G, GF, cam, W, H, device, "raster", near=near)
+
+
+def test_filtered_caster_runs_on_the_installed_warp():
+    """The installed Warp's BVH layout is one the filtered traversal reads, and its self-test
+    passes on every device: a Warp release that changes either fails here (in CI) instead of
+    slowing every ray cast down."""
+    assert raycast.bvh_layout() in raycast.FILTER_LAYOUTS
+    for device in DEVICES:
+        for bvh in ("sah", "lbvh", "median"):
+            assert raycast.ray_caster(device, bvh) == "filtered", (device, bvh)
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_filter_that_fails_its_self_test_is_switched_off_with_one_warning(device, monkeypatch):
+    """A filter whose rows are wrong (every triangle moved) disagrees with the exact caster on
+    the self-test scene: it is switched off for that device and constructor with one warning
+    saying so, and renders come from the exact caster, right; an unknown BVH layout likewise."""
+    monkeypatch.setattr(raycast, "SELF_TESTS", {})
+    right = raycast.filter_rows
+    monkeypatch.setattr(raycast, "filter_rows", lambda X, c: right(X + 0.25, c))
+    monkeypatch.setattr(ck.mesh, "filter_rows", raycast.filter_rows)
+    V, F = ck.scenes.default_mesh()
+    cam = ck.scenes.default_cameras(32, 24)["Pinhole"]
+    with pytest.warns(RuntimeWarning, match=r"filtered ray caster is off .*disagrees with the exact caster") as rec:
+        got = ck.render_mesh(V, F, cam, 32, 24, method="raycast", device=device)
+        again = ck.render_mesh(V, F, cam, 32, 24, method="raycast", device=device)
+    assert len([w for w in rec if "filtered ray caster" in str(w.message)]) == 1
+    assert raycast.ray_caster(device) == "exact"
+    want = reference.render_mesh(V, F, cam, 32, 24)
+    ok = ~reference.ambiguous_mesh(V, F, cam, 32, 24)
+    assert (got.face[ok] == want.face[ok]).all() and again.face.tobytes() == got.face.tobytes()
+    monkeypatch.setattr(raycast, "SELF_TESTS", {})
+    monkeypatch.setattr(raycast, "filter_rows", right)
+    monkeypatch.setattr(ck.mesh, "filter_rows", right)
+    monkeypatch.setattr(raycast, "FILTER_LAYOUTS", ("0" * 16,))
+    with pytest.warns(RuntimeWarning, match=r"BVH layout \(fingerprint [0-9a-f]{16}\) is not one it was built for"):
+        assert raycast.ray_caster(device, "lbvh") == "exact"

@@ -12,34 +12,15 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import camkernels as ck
-from camkernels import _arrays, reference
+from camkernels import reference
+from camkernels import testing as ckt
 from camkernels.kernels import points as kp
 
+from _compare import assert_points_match as assert_matches_reference
 from _impls import DEVICES
 from _strategies import MODELS, cameras, scale_for
 
 pytestmark = pytest.mark.skipif(not DEVICES, reason="no Warp device can compile kernels here")
-
-
-def assert_matches_reference(points, camera, width, height, device, **kw):
-    got = ck.render_points(points, camera, width, height, device=device, **kw)
-    want = reference.render_points(points, camera, width, height, **kw)
-    amb = reference.ambiguous_points(points, camera, width, height, **kw)
-    assert got.index.shape == want.index.shape and got.depth.shape == want.depth.shape
-    assert got.index.dtype == np.int64 and got.depth.dtype == np.float32
-    ok = ~amb
-    if want.index.ndim > amb.ndim:
-        ok = np.broadcast_to(ok[..., None], want.index.shape)
-    np.testing.assert_array_equal(got.index[ok], want.index[ok])
-    np.testing.assert_array_equal(got.depth[ok], want.depth[ok])
-    # even where ambiguous, every kernel entry names a real point at that point's depth
-    idx = got.index[got.index >= 0]
-    assert idx.max(initial=-1) < len(points)
-    # the spatially sorted cloud gives the same buffers bit for bit
-    prepared = ck.prepare_points(points, dim=camera.world_dim, device=device)
-    again = ck.render_points(prepared, camera, width, height, device=device, **kw)
-    assert again.index.tobytes() == got.index.tobytes() and again.depth.tobytes() == got.depth.tobytes()
-    return got, want, amb
 
 
 def adversarial(rng, n, scale, dim=3):
@@ -303,7 +284,7 @@ def test_dlpack_tensors_are_shared(device):
     src = wp.array(X, dtype=wp.float32, device=device)
     got = ck.render_points(_DLPackOnly(src), cam, 16, 12, device=device, k=2)
     np.testing.assert_array_equal(got.index, want)
-    view = _arrays.points_input(_DLPackOnly(src), 3)
+    view = ckt.arrays.points_input(_DLPackOnly(src), 3)
     assert view.ptr == src.ptr  # zero-copy
     if importlib.util.find_spec("torch") is not None:  # torch, where installed (the GPU machine)
         import torch
@@ -311,7 +292,7 @@ def test_dlpack_tensors_are_shared(device):
         if device == "cpu" or torch.cuda.is_available():
             t = torch.from_numpy(X).to("cuda" if device.startswith("cuda") else "cpu")
             np.testing.assert_array_equal(ck.render_points(t, cam, 16, 12, k=2).index, want)
-            tv = _arrays.points_input(t, 3)
+            tv = ckt.arrays.points_input(t, 3)
             assert tv.ptr == t.data_ptr() and str(tv.device) == device  # zero-copy
             # a half tensor: converted exactly, the float16 values' buffers
             half = X.astype(np.float16)
@@ -523,38 +504,42 @@ def _zero_stride(row, n, device):
 
 
 def test_int32_stride_rule():
-    assert _arrays.fits((2, 2**27 - 1, 2), 8) and not _arrays.fits((2, 2**27, 2), 8)
-    assert _arrays.fits((2**31 - 1,), 8) and not _arrays.fits((2**31,), 1)
-    assert not ck.points._per_camera(2, 2**27 - 1, 2) and ck.points._per_camera(2, 2**27, 2)
-    assert not ck.points._per_camera(2, 2**28 - 1, 1) and ck.points._per_camera(2, 2**28, 1)
-    assert ck.points._per_camera(1, 2**27, 2)  # (1, N, 2): its leading stride too
+    assert ckt.arrays.fits((2, 2**27 - 1, 2), 8) and not ckt.arrays.fits((2, 2**27, 2), 8)
+    assert ckt.arrays.fits((2**31 - 1,), 8) and not ckt.arrays.fits((2**31,), 1)
+    assert not ckt.per_camera(2, 2**27 - 1, 2) and ckt.per_camera(2, 2**27, 2)
+    assert not ckt.per_camera(2, 2**28 - 1, 1) and ckt.per_camera(2, 2**28, 1)
+    assert ckt.per_camera(1, 2**27, 2)  # (1, N, 2): its leading stride too
     with pytest.raises(ValueError, match=r"strides .*2\*\*31 bytes.*as_numpy=True"):
-        _arrays.check_output((2, 2**14, 2**14), 8, "render_points")
+        ckt.arrays.check_output((2, 2**14, 2**14), 8, "render_points")
 
 
 @pytest.mark.parametrize("device", DEVICES)
 def test_project_points_batch_beyond_int32_strides(device):
-    """Two cameras, N = 2^27 + 8 points (a zero-stride cloud): the batch's (2, N, 2) float64 uv
-    would have a leading stride of 2^31 + 128 bytes. numpy results come camera by camera and equal
-    camera.project at every row; Warp results refuse the batch before any work."""
+    """A batch of one camera, N = 2^27 + 8 points (a zero-stride cloud): its (1, N, 2) float64 uv
+    would have a leading stride of 2^31 + 128 bytes, which Warp cannot hold. numpy results come
+    camera by camera and equal camera.project at every row (the points a zero-stride Warp array,
+    compared a slice at a time, so the test's memory is the 3.4 GB of the results); Warp results
+    refuse the batch before
+    any work. (Several cameras on the per-camera path: test_per_camera_projection_and_warp_output_checks,
+    with the stride limit lowered.)"""
     n = 2**27 + 8
     row = np.array([[0.1, -0.2, 2.0]], np.float32)
-    X = np.lib.stride_tricks.as_strided(row, shape=(n, 3), strides=(0, 4))
+    pts = _zero_stride(row[0], n, device)  # no copy: a Warp array of N rows
     c1 = ck.Pinhole.from_intrinsics(f=10, cx=8, cy=6)
     c2 = ck.Pinhole.from_intrinsics(f=20, cx=4, cy=3, t=[0.5, 0, 1])
-    pr = ck.project_points(X, [c1, c2], device=device, near=0.0, far=5.0)
-    assert pr.uv.shape == (2, n, 2) and pr.depth.shape == (2, n) and pr.valid.shape == (2, n)
-    for i, cam in enumerate((c1, c2)):
-        want = cam.project(row, near=0.0, far=5.0)
-        assert want.valid[0]
-        for r in (0, 1, 2**26, n - 2, n - 1):
-            assert pr.uv[i, r].tolist() == want.uv[0].tolist(), (i, r)
-            assert pr.depth[i, r] == want.depth[0] and pr.valid[i, r], (i, r)
-        assert (pr.uv[i] == want.uv[0]).all() and (pr.depth[i] == want.depth[0]).all()
-        assert pr.valid[i].all()
-    assert pr.uv[0, 0, 0] != pr.uv[1, 0, 0]
+    assert ckt.per_camera(1, n, 2)
+    pr = ck.project_points(pts, [c2], device=device, near=0.0, far=5.0)
+    assert pr.uv.shape == (1, n, 2) and pr.depth.shape == (1, n) and pr.valid.shape == (1, n)
+    want = c2.project(row, near=0.0, far=5.0)
+    assert want.valid[0]
+    for r in (0, 1, 2**26, n - 2, n - 1):
+        assert pr.uv[0, r].tolist() == want.uv[0].tolist(), r
+        assert pr.depth[0, r] == want.depth[0] and pr.valid[0, r], r
+    step = 1 << 22
+    for a in range(0, n, step):
+        assert (pr.uv[0, a:a + step] == want.uv[0]).all(), a
+        assert (pr.depth[0, a:a + step] == want.depth[0]).all() and pr.valid[0, a:a + step].all(), a
     del pr
-    pts = _zero_stride([0.1, -0.2, 2.0], n, device)  # no copy: a Warp array of N rows
     with pytest.raises(ValueError, match=r"2 cameras x 134217736 points.*as_numpy=True"):
         ck.project_points(pts, [c1, c2], as_numpy=False)
     with pytest.raises(ValueError, match="as_numpy=True"):
@@ -580,9 +565,9 @@ def test_per_camera_projection_and_warp_output_checks(model, device, monkeypatch
     h = None if dim == 2 else 24
     want_r = ck.render_points(X, [cam, other], 32, h, device=device, k=2)
     dp = ck.prepare_points(X, dim=dim, device=device)
-    monkeypatch.setattr(_arrays, "MAX_STRIDE", 4096)
+    monkeypatch.setattr(ckt.arrays, "MAX_STRIDE", 4096)
     monkeypatch.setenv("CAMKERNELS_CPU_THREADS", "3")
-    assert ck.points._per_camera(3, len(X), 2) and ck.points._per_camera(1, len(X), 1)
+    assert ckt.per_camera(3, len(X), 2) and ckt.per_camera(1, len(X), 1)
     for pts in (X, dp):
         got = ck.project_points(pts, cams, device=None if pts is dp else device, near=0.5, far=4.0)
         for f in ("uv", "depth", "valid"):
@@ -599,7 +584,7 @@ def test_per_camera_projection_and_warp_output_checks(model, device, monkeypatch
         assert one.valid.numpy().tobytes() == want.valid[1].tobytes()
     # render_points: refused before any work as Warp arrays, right as numpy (the line camera's
     # (2, 32, 2) index has a leading stride of 512 bytes)
-    monkeypatch.setattr(_arrays, "MAX_STRIDE", 256)
+    monkeypatch.setattr(ckt.arrays, "MAX_STRIDE", 256)
     with pytest.raises(ValueError, match="render_points: a Warp array of shape"):
         ck.render_points(X, [cam, other], 32, h, device=device, k=2, as_numpy=False)
     got_r = ck.render_points(X, [cam, other], 32, h, device=device, k=2)
@@ -637,7 +622,7 @@ def test_global_indices_beyond_2_32(device, monkeypatch):
     off = 2**32 + 5
     depth = wp.empty(slots, dtype=wp.float32, device=device)
     index = wp.empty(slots, dtype=wp.int64, device=device)
-    ck.points._resolve(wp.array(keys, dtype=wp.int64, device=device), off, depth, index, device)
+    ckt.resolve_keys(wp.array(keys, dtype=wp.int64, device=device), off, depth, index, device)
     want = np.where(empty, -1, local + off)
     np.testing.assert_array_equal(index.numpy(), want)
     np.testing.assert_array_equal(depth.numpy(), np.where(empty, np.float32(np.inf), d))
@@ -691,11 +676,11 @@ def test_dlpack_tensors_beyond_a_warp_array_go_in_slices(device, monkeypatch):
     want = ck.render_points(X, cam, 32, 24, device=device, k=2)
     want_p = ck.project_points(X, cam, device=device)
     src = wp.array(X, dtype=wp.float32, device=device)
-    monkeypatch.setattr(_arrays, "MAX_ROWS", 1000)
+    monkeypatch.setattr(ckt.arrays, "MAX_ROWS", 1000)
     log = []
-    pts = _arrays.points_input(_SlicingDLPack(src, log), 3)
-    assert isinstance(pts, _arrays._Sliced) and _arrays.n_rows(pts) == 5000
-    part = _arrays.rows(pts, 1000, 2000, device)
+    pts = ckt.arrays.points_input(_SlicingDLPack(src, log), 3)
+    assert isinstance(pts, ckt.SlicedPoints) and ckt.arrays.n_rows(pts) == 5000
+    part = ckt.arrays.rows(pts, 1000, 2000, device)
     assert part.ptr == src.ptr + 1000 * 12 and part.shape == (1000, 3)  # a view, no copy
     for chunk in (1000, 777):
         log.clear()
@@ -716,7 +701,7 @@ def test_dlpack_tensors_beyond_a_warp_array_go_in_slices(device, monkeypatch):
     with pytest.raises(ValueError, match=r"points must have shape \(N, 2\)"):
         ck.render_points(_SlicingDLPack(src, []), ck.scenes.default_cameras(8, 8)["LineCamera"], 8, None)
     with pytest.raises(TypeError, match="float16, float32 or float64"):
-        _arrays.points_input(_SlicingDLPack(wp.array(X.astype(np.int32), dtype=wp.int32,
+        ckt.arrays.points_input(_SlicingDLPack(wp.array(X.astype(np.int32), dtype=wp.int32,
                                                      device=device), []), 3)
 
 
@@ -746,7 +731,7 @@ def test_float16_everywhere_and_longdouble_refused(device):
             dp = ck.prepare_points(inp, device=device)
             assert dp.points.dtype == wp.float32
             assert ck.render_points(dp, cam, 16, 12, k=2).index.tobytes() == want.index.tobytes()
-    assert _arrays.points_input(half, 3).dtype == np.float32
+    assert ckt.arrays.points_input(half, 3).dtype == np.float32
     ld = X.astype(np.longdouble)
     if ld.dtype.itemsize > 8:
         for f in (lambda p: ck.render_points(p, cam, 16, 12, device=device),

@@ -1,8 +1,9 @@
-"""The float32 ray filter's error bound (``kernels/mesh.py`` ``FILTER_KAPPA``), checked against
-exact rational arithmetic: the filter's Moeller-Trumbore terms, evaluated in float32 in the
-order of ``_LEAF_STEP``, stay within the first-order bounds derived at FILTER_KAPPA, and the
-filter's allowance covers each of those bounds with room to spare; and, through the library's own
-float32 traversal, faces whose products underflow (``FILTER_MIN_NORM``). (The kernels' other
+"""The float32 ray filter's error bound (``kernels/raycast_filtered.py`` ``FILTER_KAPPA``), checked
+against exact rational arithmetic: the filter's Moeller-Trumbore terms, evaluated in float32 in
+the order of its leaf test (``kernels/raycast_filtered.cpp``), stay within the first-order bounds
+derived at FILTER_KAPPA, and the filter's allowance covers each of those bounds with room to
+spare; and, through the library's own float32 traversal, faces whose products underflow
+(``FILTER_MIN_NORM``). (The kernels' other
 tests cannot catch a bound that is too tight: on every scene of the suite and on bench/mesh.py's
 height field, a factor of 0.25 still gives the same buffers, because rounding errors almost
 never line up.)"""
@@ -13,8 +14,8 @@ import numpy as np
 import pytest
 import warp as wp
 
-import camkernels as ck
-from camkernels.kernels import mesh as km
+from camkernels import raycast
+from camkernels.kernels import raycast_filtered as kfilter
 
 from _impls import DEVICES
 
@@ -84,7 +85,7 @@ def _first_order(na, n1, n2, no):
     return 8 * n1 * n2, 9 * m * n2, 9 * m * n1, 9 * m * n1 * n2, 10 * n1 * n2 + 11 * m * (n1 + n2)
 
 
-#: A case found in review by a search climbing S's error: 0.896 of its first-order bound.
+#: A case found by a search climbing S's error: 0.896 of its first-order bound.
 S_CLIMBED = (np.array([[6.4004695895100440e+01, 1.9072828046901686e-06, 7.4502992913291255e-09],
                        [6.4014451147450259e+01, 2.4440024142270483e-04, -5.0018676423328157e-01],
                        [6.4092547034708005e+01, -8.0061516762438565e+00, 9.7834520761164406e-04]]),
@@ -112,10 +113,10 @@ def test_float32_terms_stay_within_the_first_order_bounds():
 
 @pytest.mark.parametrize("term", ["det", "U", "V", "S", "W"])
 def test_filter_allowance_covers_the_first_order_bounds(term):
-    """The filter's allowance (``_LEAF_STEP``: ed, eU, eV, eS, eW from ka = FILTER_KAPPA (u32 +
+    """The filter's allowance (``raycast_filtered.cpp``'s leaf test: ed, eU, eV, eS, eW from ka = FILTER_KAPPA (u32 +
     u64) and kb = FILTER_KAPPA u32 |org|_1 + ...) is at least 1.5 times each first-order bound,
     at any ratio of the norms."""
-    k, r3 = km.FILTER_KAPPA, np.sqrt(3.0)
+    k, r3 = kfilter.FILTER_KAPPA, np.sqrt(3.0)
     for na, n1, n2, no in [(1.0, 1.0, 1.0, 1.0), (1e3, 1e-3, 1.0, 0.0), (0.0, 1.0, 1e-3, 1e3), (1.0, 1e3, 1e3, 1.0)]:
         g = k * na + k * no
         allow = {"det": r3 * k * n1 * n2, "U": r3 * g * n2, "V": r3 * g * n1, "S": g * n1 * n2}
@@ -131,25 +132,25 @@ def probe():
     @wp.kernel(enable_backward=False, module="unique")
     def filter_probe(bvh: wp.uint64, rows32: wp.array(dtype=wp.vec4f), O: wp.vec3d, D: wp.vec3d,
                      s1: wp.float64, out: wp.array(dtype=wp.vec4i)):
-        org, e, rcp, kb, maxd, m32, lim = km.filter_ray(O, D, wp.float64(0.0), s1, wp.vec3d(0.0, 0.0, 0.0))
-        out[0] = km.filter_traverse(bvh, rows32, org, e, rcp, kb, 0, maxd, m32, lim)
+        org, e, rcp, kb, maxd, m32, lim = kfilter.filter_ray(O, D, wp.float64(0.0), s1, wp.vec3d(0.0, 0.0, 0.0))
+        out[0] = kfilter.filter_traverse(bvh, rows32, org, e, rcp, kb, 0, maxd, m32, lim)
 
     return filter_probe
 
 
 @pytest.mark.parametrize("device", DEVICES)
-@pytest.mark.parametrize("min_norm", [km.FILTER_MIN_NORM, 0.0])
+@pytest.mark.parametrize("min_norm", [kfilter.FILTER_MIN_NORM, 0.0])
 def test_filter_keeps_a_hit_face_whose_products_underflow(probe, device, min_norm, monkeypatch):
     """A face with an edge of 4e-43 next to one of 1.6e8, hit strictly inside (barycentrics 0.29,
     0.25) by a ray from 5.5e11 away: e x e2 underflows and |T| multiplies its absolute error
     beyond the constant pad. With the rows' norms at least FILTER_MIN_NORM the first pass keeps
-    the face; with the norms as they are it drops it (found in review; the case is sharp)."""
-    monkeypatch.setattr(km, "FILTER_MIN_NORM", min_norm)
+    the face; with the norms as they are it drops it (the case is sharp)."""
+    monkeypatch.setattr(kfilter, "FILTER_MIN_NORM", min_norm)
     X = np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, 163362873.749874],
                    [3.82548689418083e-43, -2.2894088883765574e-43, 0.0]]])
     O = np.array([9.563717235452074e-44, -301427705502.71497, -459704976809.00854])
     D = np.array([0.0, 0.5482938022445796, 0.8362857803527346])
-    rows = wp.array(ck.mesh._filter_rows(X, np.zeros(3)).reshape(-1, 4), dtype=wp.vec4f, device=device)
+    rows = wp.array(raycast.filter_rows(X, np.zeros(3)).reshape(-1, 4), dtype=wp.vec4f, device=device)
     lo, hi = X[0].min(0) - 1.0, X[0].max(0) + 1.0
     bvh = wp.Bvh(wp.array(lo[None], dtype=wp.vec3f, device=device), wp.array(hi[None], dtype=wp.vec3f, device=device))
     out = wp.zeros(1, dtype=wp.vec4i, device=device)

@@ -1,14 +1,9 @@
-"""Camera models (numpy, float64). See ``base.Camera`` for the protocol they share."""
+"""Camera models (numpy, float64). ``base.Camera`` is the protocol they share; ``registry`` lists
+them (one line a model) and says how to add one. Every registered class is exported here."""
 
-from .affine import AffineCamera, Orthographic, ScaledOrthographic, WeakPerspective
 from .base import Camera
-from .line import LineCamera
-from .paraperspective import ParaPerspective
-from .pinhole import Pinhole
-from .projective import ProjectiveCamera
-from .pushbroom import LinearPushbroom
+from .registry import CLASSES, MODELS
 
-__all__ = [
-    "Camera", "Pinhole", "ProjectiveCamera", "Orthographic", "ScaledOrthographic",
-    "WeakPerspective", "ParaPerspective", "AffineCamera", "LinearPushbroom", "LineCamera",
-]
+globals().update(CLASSES)
+
+__all__ = ["Camera", *CLASSES]

@@ -23,7 +23,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .. import _checks
-from .base import Camera
+from .base import Camera, random_view
 from .pinhole import Pinhole
 
 
@@ -53,6 +53,14 @@ class AffineCamera(Camera):
         K2, R, t2 = _decompose_affine(P)
         t = np.append(t2, _checks.real_scalar(depth_offset, "depth_offset"))
         self._set(K2, R, t, np.zeros(2))
+
+    @classmethod
+    def examples(cls, rng: np.random.Generator, width: int, height: int) -> list["AffineCamera"]:
+        """``from_pinhole`` of a random pinhole (skewed: a general affine camera)."""
+        v = random_view(rng, width, height)
+        pin = Pinhole.from_intrinsics(fx=v["fx"], fy=v["fy"], cx=v["cx"], cy=v["cy"], skew=v["skew"],
+                                      R=v["R"], t=v["t"])
+        return [AffineCamera.from_pinhole(pin, v["dist"])]
 
     def _init_pose(self, K2: np.ndarray, R: Any, t: Any, pp: Any) -> None:
         R = _checks.rotation(np.eye(3) if R is None else R, "R").copy()
@@ -226,6 +234,12 @@ class Orthographic(AffineCamera):
     def _from_decomposition(cls, cam: AffineCamera) -> "Orthographic":
         return cls(cam.R, _snapped_t(cam, np.eye(2)))
 
+    @classmethod
+    def examples(cls, rng: np.random.Generator, width: int, height: int) -> list["Orthographic"]:
+        """One world unit a pixel: the unit ball is two pixels wide (scale clouds by the image)."""
+        v = random_view(rng, width, height)
+        return [cls(v["R"], v["t"], principal_point=(v["cx"], v["cy"]))]
+
 
 class ScaledOrthographic(AffineCamera):
     """Scaled orthographic camera ``P = [[k r1, k t1], [k r2, k t2], [0, 0, 0, 1]]`` (6 dof):
@@ -242,6 +256,11 @@ class ScaledOrthographic(AffineCamera):
     def _from_decomposition(cls, cam: AffineCamera) -> "ScaledOrthographic":
         k = 0.5 * (cam.K2[0, 0] + cam.K2[1, 1])
         return cls(cam.R, _snapped_t(cam, np.diag([k, k])), k)
+
+    @classmethod
+    def examples(cls, rng: np.random.Generator, width: int, height: int) -> list["ScaledOrthographic"]:
+        v = random_view(rng, width, height)
+        return [cls(v["R"], v["t"], v["fx"] / v["dist"], principal_point=(v["cx"], v["cy"]))]
 
     @property
     def k(self) -> float:
@@ -264,6 +283,12 @@ class WeakPerspective(AffineCamera):
     def _from_decomposition(cls, cam: AffineCamera) -> "WeakPerspective":
         K2 = np.diag(np.diag(cam.K2))
         return cls(cam.R, _snapped_t(cam, K2), K2[0, 0], K2[1, 1])
+
+    @classmethod
+    def examples(cls, rng: np.random.Generator, width: int, height: int) -> list["WeakPerspective"]:
+        v = random_view(rng, width, height)
+        return [cls(v["R"], v["t"], v["fx"] / v["dist"], v["fy"] / v["dist"],
+                    principal_point=(v["cx"], v["cy"]))]
 
     @property
     def alpha_x(self) -> float:

@@ -21,6 +21,21 @@ from .. import _checks
 from ..results import Projection
 
 
+def random_view(rng: np.random.Generator, width: int, height: int) -> dict[str, Any]:
+    """A random pinhole view of the unit ball around the origin, for ``Camera.examples``: R, t,
+    its distance ``dist``, focal lengths fx, fy, principal point cx, cy and skew, in pixels."""
+    q = rng.normal(size=4)
+    w, x, y, z = q / np.linalg.norm(q)
+    R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    dist = rng.uniform(2.0, 12.0)
+    f = rng.uniform(0.3, 1.5) * max(width, height) * dist / 2.0
+    return {"R": R, "t": np.array([*rng.uniform(-0.3, 0.3, 2), dist]), "dist": dist, "fx": f,
+            "fy": f * rng.uniform(0.7, 1.4), "cx": rng.uniform(0, width), "cy": rng.uniform(0, height),
+            "skew": rng.uniform(-0.1, 0.1) * f}
+
+
 def apply_linear(A: np.ndarray, X: np.ndarray) -> np.ndarray:
     """``A @ (X, 1)`` for (N, n) points and an (m, n + 1) matrix, evaluated as the kernels do:
     ``((a0 x + a1 y) + a2 z) + a3``, one IEEE operation at a time (no fused multiply-add), so the
@@ -40,12 +55,29 @@ class Camera(abc.ABC):
     world_dim: ClassVar[int] = 3
     #: Dimension of the image (2; 1 for the line camera).
     image_dim: ClassVar[int] = 2
-    #: True when the pixels back-project to straight lines (``rays`` exists).
-    straight_rays: ClassVar[bool] = True
     #: Open interval of depths the model images (besides the image-plane checks).
     depth_domain: ClassVar[tuple[float, float]] = (0.0, float("inf"))
 
     _frozen: bool = False
+
+    @property
+    def model(self):
+        """This camera's entry in the camera registry (``registry.Model``): its Warp twin and
+        what the renderers need to know about it."""
+        from .registry import model
+
+        return model(self.kind)
+
+    @property
+    def straight_rays(self) -> bool:
+        """True when the pixels back-project to straight lines (``rays`` exists)."""
+        return self.model.pixels == "rays"
+
+    @classmethod
+    def examples(cls, rng: np.random.Generator, width: int, height: int) -> list["Camera"]:
+        """A few cameras of this class that see the unit ball around the origin in a width x
+        height image (random poses and intrinsics from ``rng``): the conformance tests' cameras."""
+        raise NotImplementedError(f"{cls.__name__} declares no examples (see cameras/registry.py)")
 
     def __setattr__(self, name: str, value: Any) -> None:
         if self._frozen:

@@ -54,6 +54,16 @@ class LineCamera(Camera):
         K2 = np.array([[a, x0], [0.0, 1.0]])
         return cls(K2 @ R2 @ np.column_stack([np.eye(2), -c]))
 
+    @classmethod
+    def examples(cls, rng: np.random.Generator, width: int, height: int) -> list["LineCamera"]:
+        """A line camera that sees the unit disc around the origin in ``width`` pixels."""
+        th = rng.uniform(-np.pi, np.pi)
+        R2 = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+        dist = rng.uniform(2.0, 12.0)
+        c = -R2.T @ np.array([rng.uniform(-0.3, 0.3), dist])
+        return [cls.from_params(rng.uniform(0.3, 1.5) * width * dist / 2.0, rng.uniform(0, width),
+                                theta=th, c=c)]
+
     def matrix(self) -> np.ndarray:
         return self.P.copy()
 

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from .. import _checks
-from .base import Camera
+from .base import Camera, random_view
 from .pinhole import Pinhole
 
 
@@ -28,7 +28,6 @@ class ParaPerspective(Camera):
     """
 
     kind = "paraperspective"
-    straight_rays = False
 
     @property
     def depth_domain(self) -> tuple[float, float]:  # type: ignore[override]
@@ -46,6 +45,13 @@ class ParaPerspective(Camera):
         if not isinstance(camera, Pinhole):
             raise TypeError(f"camera must be a Pinhole, got {type(camera).__name__}")
         return cls(camera.K, camera.R, camera.t, zbar=zbar)
+
+    @classmethod
+    def examples(cls, rng: np.random.Generator, width: int, height: int) -> list["ParaPerspective"]:
+        v = random_view(rng, width, height)
+        pin = Pinhole.from_intrinsics(fx=v["fx"], fy=v["fy"], cx=v["cx"], cy=v["cy"], skew=v["skew"],
+                                      R=v["R"], t=v["t"])
+        return [cls.from_pinhole(pin, v["dist"] * rng.uniform(0.8, 1.25))]
 
     @property
     def pinhole(self) -> Pinhole:

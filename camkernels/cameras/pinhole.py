@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from .. import _checks, geometry
-from .base import Camera
+from .base import Camera, random_view
 
 
 def _intrinsics(K: Any) -> np.ndarray:
@@ -78,6 +78,12 @@ class Pinhole(Camera):
         """Build from a finite 3x4 camera matrix by RQ decomposition (``geometry.decompose``)."""
         K, R, t = geometry.decompose(P)
         return cls(K, R, t)
+
+    @classmethod
+    def examples(cls, rng: np.random.Generator, width: int, height: int) -> list["Pinhole"]:
+        v = random_view(rng, width, height)
+        return [cls.from_intrinsics(fx=v["fx"], fy=v["fy"], cx=v["cx"], cy=v["cy"], skew=v["skew"],
+                                    R=v["R"], t=v["t"])]
 
     # parameters ----------------------------------------------------------------------
     @property

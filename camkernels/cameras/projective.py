@@ -34,6 +34,20 @@ class ProjectiveCamera(Camera):
             self._d = geometry.viewing_direction(self.P)
         self._freeze()
 
+    @classmethod
+    def examples(cls, rng: np.random.Generator, width: int, height: int) -> list["ProjectiveCamera"]:
+        """A finite camera (a scaled pinhole matrix, either sign) and one at infinity (an affine
+        camera under a homography with a perspective row)."""
+        from .affine import AffineCamera
+
+        pin = Pinhole.examples(rng, width, height)[0]
+        dist = float(pin.t[2])
+        A = AffineCamera.from_pinhole(pin, dist).matrix()
+        h = rng.uniform(0.02, 0.3) * rng.choice([-1.0, 1.0]), rng.uniform(-0.3, 0.3)
+        H = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [h[0] / max(width, height), h[1] / max(width, height), 1.0]])
+        lam = rng.choice([-1.0, 1.0]) * rng.uniform(0.05, 20.0, 2)
+        return [cls(lam[0] * pin.matrix()), cls(lam[1] * H @ A)]
+
     @property
     def kind(self) -> str:  # type: ignore[override]
         return "pinhole" if self._pinhole is not None else "projective_at_infinity"

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from .. import _checks
-from .base import Camera
+from .base import Camera, random_view
 
 
 class LinearPushbroom(Camera):
@@ -78,6 +78,16 @@ class LinearPushbroom(Camera):
         P[1, :3] = f * a2 + cv * a3
         P[1, 3] = -P[1, :3] @ C0
         return cls(P)
+
+    @classmethod
+    def examples(cls, rng: np.random.Generator, width: int, height: int) -> list["LinearPushbroom"]:
+        """A sensor sweeping the unit ball in about the image's width of columns."""
+        v = random_view(rng, width, height)
+        vx = rng.uniform(0.5, 2.0) * 2.0 / width * rng.choice([-1.0, 1.0])
+        vy, vz = rng.uniform(-0.5, 0.5, 2) / width
+        u0 = rng.uniform(0.0, width)
+        C0 = v["R"].T @ np.array([-vx * u0, -vy * u0, -v["dist"]])
+        return [cls.from_motion(C0, v["R"].T @ np.array([vx, vy, vz]), v["R"], f=v["fy"], cv=v["cy"])]
 
     def matrix(self) -> np.ndarray:
         """The 3x4 pushbroom matrix, rows 2-3 normalised so that ``w`` is the depth."""

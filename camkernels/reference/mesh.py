@@ -6,10 +6,26 @@ straight rays, pushbroom included; a curve for the para-perspective camera) with
 ``(depth32, face)``. Because it never projects edges, it is right for cameras whose images of
 straight edges are curves.
 
+Rays use the watertight ray/triangle test (Woop, Benthin and Wald 2013): the vertices relative
+to the ray origin are sheared so that the ray runs along its dominant axis, and the edge
+functions are 2D cross products of those per-vertex values, so faces sharing a vertex or an edge
+see the same numbers there and a ray through an edge or a vertex never slips between them (2D
+segments likewise, with ``D x (v - O)`` per vertex). Its operations are written out in the order
+the Warp ray caster uses, so the two agree bit for bit. The para-perspective curve meets a
+face's plane at a root of a quadratic in the curve's parameter.
+
+``bary`` holds the perspective-correct weights of ``faces[face]``'s vertices of the world point
+seen at the pixel centre (zeros where empty).
+
 Skipped, never hit: triangles with a non-finite vertex, degenerate (zero-area) triangles, and
 with ``cull_backfaces`` the triangles whose outward normal ``(v1 - v0) x (v2 - v0)`` (2D segments:
-``(e_y, -e_x)``) does not face the viewing direction. Hits count iff the depth is inside the
-model's domain (e.g. > 0 for central cameras) and ``near <= depth <= far``.
+``(e_y, -e_x)``) does not face the viewing direction: front faces run counter-clockwise in the
+image as displayed (x right, y down), ``(u1 - u0)(v2 - v0) - (u2 - u0)(v1 - v0) < 0``. Hits count
+iff the depth is inside the model's domain (e.g. > 0 for central cameras) and
+``near <= depth <= far``.
+
+Brute force: the cost grows as pixels x faces, so it serves
+checks at small sizes.
 """
 
 from __future__ import annotations
@@ -238,7 +254,7 @@ def _intersect(cam: Camera, V, F, uv, cull, want_off=False):
     ray lies in the face's plane up to rounding and its depth is noise (never for the
     para-perspective curves, whose caster walks depth pieces). Every operation is written out in the order the
     Warp ray caster uses, so the two agree bit for bit."""
-    if isinstance(cam, ParaPerspective):
+    if cam.model.pixels == "curves":
         return _intersect_curve(cam, V, F, uv, cull)
     O, D = cam.rays(uv)
     if cam.world_dim == 2:

@@ -1,19 +1,24 @@
-"""Warp twins of the camera models, one module per numpy module, each with ``Params`` (a struct),
-``params(camera)``, and the ``cam_from_world`` / ``img_from_cam`` functions. ``KINDS`` maps a
-camera's ``kind`` to its module."""
+"""Warp twins of the camera models, one module per numpy module (``camkernels/cameras/``), each
+with ``Params`` (a struct), ``params(camera)``, the ``cam_from_world`` / ``img_from_cam``
+functions and ``RAYS`` (its ray family, ``_common.RayFamily``). Which twin a camera uses is its
+registry entry's (``camkernels.cameras.registry``)."""
 
 from types import ModuleType
 
-from . import affine, line, paraperspective, pinhole, projective, pushbroom
+from camkernels.cameras.registry import MODELS
 
-KINDS: dict[str, ModuleType] = {
-    "pinhole": pinhole,
-    "projective_at_infinity": projective,
-    "affine": affine,
-    "paraperspective": paraperspective,
-    "pushbroom": pushbroom,
-    "line": line,
-}
+from ._common import RayFamily
 
-#: World dimension of each kind (the line camera takes 2D points).
-WORLD_DIM = {kind: (2 if kind == "line" else 3) for kind in KINDS}
+#: The twin module of each registered kind.
+KINDS: dict[str, ModuleType] = {kind: m.kernels() for kind, m in MODELS.items()}
+
+
+def ray_families() -> dict[str, RayFamily]:
+    """The distinct ray families of the registered models, by name (the ray casters' kernels are
+    generated once per family)."""
+    out: dict[str, RayFamily] = {}
+    for mod in KINDS.values():
+        fam = mod.RAYS
+        if fam is not None and out.setdefault(fam.name, fam) is not fam:
+            raise ValueError(f"two ray families are named {fam.name!r}")
+    return out

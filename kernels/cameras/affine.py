@@ -2,7 +2,7 @@
 
 import warp as wp
 
-from ._common import mat44
+from ._common import STAGE, with_stage
 
 
 @wp.struct
@@ -17,8 +17,7 @@ class Params:
 
 def params(camera) -> Params:
     """The kernel parameters of a numpy camera of this kind."""
-    p = Params()
-    p.cam_from_world = mat44(camera.linear_stage())
+    p = with_stage(Params(), camera)
     p.a11, p.a12, p.a22 = camera.K2[0, 0], camera.K2[0, 1], camera.K2[1, 1]
     p.x0, p.y0 = camera.x0[0], camera.x0[1]
     return p
@@ -34,3 +33,10 @@ def cam_from_world(p: Params, X: wp.vec4d) -> wp.vec4d:
 def img_from_cam(p: Params, c: wp.vec4d) -> wp.vec3d:
     """(u, v) = K2 (x, y) + x0, depth z; every depth is imaged."""
     return wp.vec3d(p.a11 * c[0] + p.a12 * c[1] + p.x0, p.a22 * c[1] + p.y0, c[2])
+
+
+#: Pixel rays: ``Camera.ray_stage``.
+RAYS = STAGE
+#: Register cap of the one-camera k = 1 point kernel (``kernels/points.py`` ``RENDER1``) on
+#: CUDA: full occupancy without spilling (bench/RESULTS.md); other models use the default cap.
+RENDER1_MAX_REGISTERS = 32

@@ -2,7 +2,7 @@
 
 import warp as wp
 
-from ._common import NAN, mat44
+from ._common import NAN, with_stage
 
 
 @wp.struct
@@ -18,8 +18,7 @@ class Params:
 
 def params(camera) -> Params:
     """The kernel parameters of a numpy camera of this kind."""
-    p = Params()
-    p.cam_from_world = mat44(camera.linear_stage())
+    p = with_stage(Params(), camera)
     K = camera.K
     p.fx, p.fy, p.skew, p.cx, p.cy = K[0, 0], K[1, 1], K[0, 1], K[0, 2], K[1, 2]
     p.zbar = camera.zbar
@@ -40,3 +39,7 @@ def img_from_cam(p: Params, c: wp.vec4d) -> wp.vec3d:
         return wp.vec3d(NAN, NAN, z)
     g = (wp.float64(2.0) * p.zbar - z) / (p.zbar * p.zbar)
     return wp.vec3d((p.fx * c[0] + p.skew * c[1]) * g + p.cx, (p.fy * c[1]) * g + p.cy, z)
+
+
+#: Pixels back-project to curves: cast by ``kernels/curvecast.py`` (on ``Params``), not by rays.
+RAYS = None

@@ -2,7 +2,7 @@
 
 import warp as wp
 
-from ._common import NAN, mat44
+from ._common import NAN, STAGE, with_stage
 
 
 @wp.struct
@@ -17,8 +17,7 @@ class Params:
 
 def params(camera) -> Params:
     """The kernel parameters of a numpy camera of this kind."""
-    p = Params()
-    p.cam_from_world = mat44(camera.linear_stage())
+    p = with_stage(Params(), camera)
     K = camera.pinhole.K if hasattr(camera, "pinhole") else camera.K
     p.fx, p.fy, p.skew, p.cx, p.cy = K[0, 0], K[1, 1], K[0, 1], K[0, 2], K[1, 2]
     return p
@@ -40,3 +39,10 @@ def img_from_cam(p: Params, c: wp.vec4d) -> wp.vec3d:
     xn = c[0] * iz
     yn = c[1] * iz
     return wp.vec3d(p.fx * xn + p.skew * yn + p.cx, p.fy * yn + p.cy, z)
+
+
+#: Pixel rays: ``Camera.ray_stage``.
+RAYS = STAGE
+#: Register cap of the one-camera k = 1 point kernel (``kernels/points.py`` ``RENDER1``) on
+#: CUDA: full occupancy without spilling (bench/RESULTS.md); other models use the default cap.
+RENDER1_MAX_REGISTERS = 32

@@ -2,7 +2,7 @@
 
 import warp as wp
 
-from ._common import NAN, mat44
+from ._common import NAN, STAGE, with_stage
 
 
 @wp.struct
@@ -12,9 +12,7 @@ class Params:
 
 def params(camera) -> Params:
     """The kernel parameters of a numpy camera of this kind."""
-    p = Params()
-    p.cam_from_world = mat44(camera.linear_stage())
-    return p
+    return with_stage(Params(), camera)
 
 
 @wp.func
@@ -30,3 +28,7 @@ def img_from_cam(p: Params, c: wp.vec4d) -> wp.vec3d:
     if not (w > wp.float64(0.0)):
         return wp.vec3d(NAN, NAN, w)
     return wp.vec3d(c[0], c[1] / w, w)
+
+
+#: Pixel rays: ``Camera.ray_stage``.
+RAYS = STAGE
