@@ -1,6 +1,7 @@
 """Cross-check on real scanned meshes (../shared/data/meshes, see SOURCES.md there): the rasterizer
-and the ray caster are independent algorithms (edge functions vs. BVH + Moeller-Trumbore); report
-the pixels where their face buffers differ and whether their depths agree bit for bit.
+and the ray caster are independent algorithms (edge functions vs. a BVH traversal with a
+watertight ray/triangle test); report the pixels where their face buffers differ and whether
+their depths agree bit for bit.
 
     python bench/crosscheck_meshes.py --device cpu --width 640 --height 480
 """

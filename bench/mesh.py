@@ -95,7 +95,7 @@ def main(argv=None) -> int:
     info = {"device": wp.get_device(dev).name, "warp": wp.__version__, "python": sys.version.split()[0],
             "machine": platform.machine(), "date": time.strftime("%Y-%m-%d"), "argv": sys.argv[1:],
             "cpu_threads": _cpu.threads() if dev.startswith("cpu") else None,
-            "faces": len(F), "vertices": len(V)}
+            "faces": len(F), "vertices": len(V), "ray_caster": ck.raycast.ray_caster(dev, a.bvh)}
     print(info, flush=True)
     rows: list[dict] = []
 

@@ -327,7 +327,8 @@ def _intersect_segments(O, D, V, F, cull, want_off=False):
         if cull:
             ex, ey = (v1[:, 0] - v0[:, 0])[None], (v1[:, 1] - v0[:, 1])[None]
             bad |= ~(dx * ey - dy * ex < 0)   # normal (e_y, -e_x) against D
-        b = np.stack(np.broadcast_arrays(g1 / den, -(g0 / den)), axis=2)
+        # 0 - x, as Warp negates (so a zero weight is +0 in both)
+        b = np.stack(np.broadcast_arrays(g1 / den, 0.0 - g0 / den), axis=2)
     s = np.where(bad, np.nan, s)
     off = _off_box(O[:, :2], D[:, :2], s, b, v0[:, :2], v1[:, :2]) if want_off else None
     return s, b, off

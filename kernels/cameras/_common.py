@@ -9,7 +9,14 @@ import warp as wp
 
 from ..keys import ONE, ZERO
 
-NAN = wp.constant(wp.float64(np.nan))
+_QNAN_BITS = wp.constant(wp.int64(0x7FF8000000000000))
+
+
+@wp.func
+def nan64() -> wp.float64:
+    """numpy's NaN (the positive quiet NaN) on every device: Warp's ``NAN`` literal has its sign
+    bit set in CUDA builds, so the twins' "not imaged" uv would differ from numpy's in the bits."""
+    return wp.cast(_QNAN_BITS, wp.float64)
 
 
 def mat44(A: np.ndarray, columns: tuple[int, ...] | None = None) -> wp.mat44d:

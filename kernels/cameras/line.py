@@ -2,7 +2,7 @@
 
 import warp as wp
 
-from ._common import NAN, STAGE, with_stage
+from ._common import nan64, STAGE, with_stage
 
 
 @wp.struct
@@ -26,7 +26,7 @@ def img_from_cam(p: Params, c: wp.vec4d) -> wp.vec3d:
     """(x / w, 0.5, w): the 1D image is the centre line of a one-row image; NaN unless w > 0."""
     w = c[1]
     if not (w > wp.float64(0.0)):
-        return wp.vec3d(NAN, NAN, w)
+        return wp.vec3d(nan64(), nan64(), w)
     return wp.vec3d(c[0] / w, wp.float64(0.5), w)
 
 

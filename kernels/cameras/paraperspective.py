@@ -2,7 +2,7 @@
 
 import warp as wp
 
-from ._common import NAN, with_stage
+from ._common import nan64, with_stage
 
 
 @wp.struct
@@ -36,7 +36,7 @@ def img_from_cam(p: Params, c: wp.vec4d) -> wp.vec3d:
     """u = (fx x + s y) g + cx, v = fy y g + cy with g = (2 Z - z) / Z^2; imaged iff 0 < z < 2 Z."""
     z = c[2]
     if not (z > wp.float64(0.0) and z < wp.float64(2.0) * p.zbar):
-        return wp.vec3d(NAN, NAN, z)
+        return wp.vec3d(nan64(), nan64(), z)
     g = (wp.float64(2.0) * p.zbar - z) / (p.zbar * p.zbar)
     return wp.vec3d((p.fx * c[0] + p.skew * c[1]) * g + p.cx, (p.fy * c[1]) * g + p.cy, z)
 

@@ -2,7 +2,7 @@
 
 import warp as wp
 
-from ._common import NAN, STAGE, with_stage
+from ._common import nan64, STAGE, with_stage
 
 
 @wp.struct
@@ -34,7 +34,7 @@ def img_from_cam(p: Params, c: wp.vec4d) -> wp.vec3d:
     """(u, v, depth) = (fx x/z + s y/z + cx, fy y/z + cy, z); u, v NaN unless z > 0."""
     z = c[2]
     if not (z > wp.float64(0.0)):
-        return wp.vec3d(NAN, NAN, z)
+        return wp.vec3d(nan64(), nan64(), z)
     iz = wp.float64(1.0) / z
     xn = c[0] * iz
     yn = c[1] * iz

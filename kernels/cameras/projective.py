@@ -3,7 +3,7 @@
 
 import warp as wp
 
-from ._common import NAN, ONE, ZERO, RayFamily, with_stage
+from ._common import nan64, ONE, ZERO, RayFamily, with_stage
 
 
 @wp.struct
@@ -27,7 +27,7 @@ def img_from_cam(p: Params, c: wp.vec4d) -> wp.vec3d:
     """(x / w, y / w, depth); u, v NaN where w = 0."""
     w = c[2]
     if w == wp.float64(0.0):
-        return wp.vec3d(NAN, NAN, c[3])
+        return wp.vec3d(nan64(), nan64(), c[3])
     return wp.vec3d(c[0] / w, c[1] / w, c[3])
 
 

@@ -2,7 +2,7 @@
 
 import warp as wp
 
-from ._common import NAN, STAGE, with_stage
+from ._common import nan64, STAGE, with_stage
 
 
 @wp.struct
@@ -26,7 +26,7 @@ def img_from_cam(p: Params, c: wp.vec4d) -> wp.vec3d:
     """(u, y / w, w); v NaN unless w > 0."""
     w = c[2]
     if not (w > wp.float64(0.0)):
-        return wp.vec3d(NAN, NAN, w)
+        return wp.vec3d(nan64(), nan64(), w)
     return wp.vec3d(c[0], c[1] / w, w)
 
 
