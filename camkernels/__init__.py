@@ -13,7 +13,9 @@ Where to read on (``help(...)``):
 * ``camkernels.conventions``: pixels, depth, ownership, buffer layout; ``camkernels.results``: the
   result types.
 * ``camkernels.cameras``: the camera models; ``camkernels.cameras.registry``: one entry per
-  model and the recipe for adding one. ``camkernels.geometry``: H&Z geometry of a 3x4 ``P``.
+  model and the recipe for adding one; ``camkernels.cameras.lens``: the lens layer (distortion,
+  valid domain, depth kinds) of the central cameras with a lens. ``camkernels.colmap``: COLMAP's
+  camera models by name (``from_colmap``). ``camkernels.geometry``: H&Z geometry of a 3x4 ``P``.
 * ``camkernels.scenes``: the built-in default scene of ``python -m camkernels``, the tests and
   the benchmarks.
 
@@ -23,10 +25,12 @@ its file names mirroring ``camkernels/`` (``kernels/cameras/<model>.py`` is the 
 ``camkernels/cameras/<model>.py``).
 """
 
-from . import conventions, geometry, reference, scenes
+from . import colmap, conventions, geometry, reference, scenes
 from . import cameras
 from .cameras import *  # noqa: F401,F403  every registered camera class
 from .cameras import Camera
+from .colmap import from_colmap
+from . import io
 from .mesh import DeviceMesh, prepare_mesh, render_mesh
 from .points import DevicePoints, prepare_points, project_points, render_points
 from .results import MeshBuffers, PointBuffers, Projection
@@ -35,5 +39,5 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Camera", *cameras.CLASSES,
-    "project_points", "render_points", "prepare_points", "DevicePoints", "render_mesh", "prepare_mesh", "DeviceMesh", "Projection", "PointBuffers", "MeshBuffers", "geometry", "conventions", "reference", "scenes",
+    "from_colmap", "colmap", "io", "project_points", "render_points", "prepare_points", "DevicePoints", "render_mesh", "prepare_mesh", "DeviceMesh", "Projection", "PointBuffers", "MeshBuffers", "geometry", "conventions", "reference", "scenes",
 ]

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from . import _arrays, _cpu
-from .cameras.base import Camera, apply_linear
+from .cameras.base import Camera
 
 if TYPE_CHECKING:
     from ._render_args import RenderArgs
@@ -234,17 +234,12 @@ def launch_pixels(kernel, total: int, inputs: list, outputs: list, device: str) 
 
 
 def depth_span(cam: Camera, bounds, near: float, far: float) -> tuple[float, float]:
-    """Depths at which a hit can lie: the clip range and the model's domain, cut to the depth
-    range of the mesh's bounding box (depth is affine in X for every ray-cast model)."""
-    lo_b, hi_b = bounds
-    dim = len(lo_b)
-    corners = np.array(np.meshgrid(*[[lo_b[k], hi_b[k]] for k in range(dim)], indexing="ij")).reshape(dim, -1).T
-    dep = apply_linear(cam.linear_stage(), corners)[:, cam.model.depth_row]
+    """Depths at which a hit can lie: the clip range and the model's domain, cut to the depths of
+    the mesh's bounding box (``Camera.depth_bounds``), padded."""
+    dmin, dmax = cam.depth_bounds(*bounds)
     dlo, dhi = cam.depth_domain
-    pad = 1e-6 * (1.0 + abs(dep).max())
-    s0 = max(near, dep.min() - pad, dlo)
-    s1 = min(far, dep.max() + pad, dhi)
-    return s0, s1
+    pad = 1e-6 * (1.0 + max(abs(dmin), abs(dmax)))
+    return max(near, dmin - pad, dlo), min(far, dmax + pad, dhi)
 
 
 def ray_params(cams: tuple[Camera, ...], device: str) -> tuple[str, Any]:

@@ -4,7 +4,7 @@ the Warp kernels and checks the buffers against the reference), the benchmarks a
 
 ``default_points(n)`` / ``default_points_2d(n)`` (line camera), ``default_mesh()`` /
 ``default_polygon_2d()`` (line camera) and ``default_cameras(width, height)``, a dict keyed by
-model name. The scene fits the unit cube around the origin; the ``Orthographic`` camera is the
+camera class name (with a lens camera of every lens model, ``lens_cameras``). The scene fits the unit cube around the origin; the ``Orthographic`` camera is the
 theory's unscaled one (one world unit = one pixel), so it sees the scene a few pixels wide.
 """
 
@@ -13,9 +13,10 @@ from __future__ import annotations
 import numpy as np
 
 from . import geometry
-from .cameras import (AffineCamera, Camera, LineCamera, LinearPushbroom, Orthographic,
-                      ParaPerspective, Pinhole, ProjectiveCamera, ScaledOrthographic,
-                      WeakPerspective)
+from .cameras import (AffineCamera, Camera, DivisionCamera, EUCMCamera, Equirectangular,
+                      FisheyeCamera, FOVCamera, LineCamera, LinearPushbroom, OpenCVCamera,
+                      Orthographic, ParaPerspective, Pinhole, ProjectiveCamera,
+                      ScaledOrthographic, WeakPerspective)
 
 
 def default_points(n: int = 200_000, seed: int = 0) -> np.ndarray:
@@ -90,4 +91,19 @@ def default_cameras(width: int = 640, height: int = 480) -> dict[str, Camera]:
         "LinearPushbroom": push,
         "LineCamera": LineCamera.from_params(width * dist / 2.6, width / 2, theta=0.3,
                                              c=-dist * np.array([np.sin(0.3), np.cos(0.3)])),
+        **lens_cameras(width, height, R, t, f),
+    }
+
+
+def lens_cameras(width: int, height: int, R, t, f: float) -> dict[str, Camera]:
+    """One camera of every lens model at pose (R, t) with focal length f (pixels): mild
+    distortions that keep the default scene in view; the panorama sees it from the same place."""
+    c = dict(fx=f, fy=f, cx=width / 2, cy=height / 2, R=R, t=t)
+    return {
+        "OpenCVCamera": OpenCVCamera(**c, k1=-0.12, k2=0.02, p1=1e-3, p2=-5e-4, k3=-1e-3),
+        "FisheyeCamera": FisheyeCamera(**c, k1=0.02, k2=-4e-3, k3=5e-4, k4=-2e-5),
+        "FOVCamera": FOVCamera(**c, omega=0.7),
+        "DivisionCamera": DivisionCamera(**c, k=-0.08),
+        "EUCMCamera": EUCMCamera(**c, alpha=0.55, beta=1.05),
+        "Equirectangular": Equirectangular(width, height, R=R, t=t),
     }

@@ -113,11 +113,14 @@ def test_registry_entry_is_complete(kind):
 
 @pytest.mark.parametrize("cam", CASES, indirect=True)
 def test_declared_depth_row_is_the_depth(cam):
-    """``depth_row`` of the camera coordinates is the depth the model reports, bit for bit."""
+    """``depth_row`` of the camera coordinates is the depth the model reports, bit for bit (the
+    range from the centre, for a camera whose ``depth`` is "range")."""
     X = cloud(cam, np.random.default_rng(1))
     p = cam.project(X)
     c = apply_linear(cam.linear_stage(), X[np.all(np.isfinite(X), axis=1)])
     d = c[:, cam.model.depth_row]
+    if getattr(cam, "depth", "z") == "range":  # a lens camera reporting the distance from its centre
+        d = np.sqrt((c[:, 0] * c[:, 0] + c[:, 1] * c[:, 1]) + c[:, 2] * c[:, 2])
     assert np.array_equal(p.depth[np.all(np.isfinite(X), axis=1)], d)
 
 

@@ -194,6 +194,23 @@ class AffineCamera(Camera):
     def _repr_fields(self) -> str:
         return f"K2={self.K2.tolist()}, x0={self.x0.tolist()}"
 
+    def _fields(self) -> dict[str, Any]:
+        return {"K2": self.K2, "R": self.R, "t": self.t, "principal_point": self.x0}
+
+    @classmethod
+    def _builder(cls):
+        """The constructor of the subclasses; for AffineCamera itself its parts (K2, R, t and
+        the image offset), which its matrix constructor would recompute with other rounding."""
+        if cls is not AffineCamera:
+            return cls
+
+        def build(K2, R, t, principal_point=(0.0, 0.0)):
+            K2 = _checks.float_matrix(K2, "K2", (2, 2))
+            if K2[1, 0] != 0 or not (K2[0, 0] > 0 and K2[1, 1] > 0):
+                raise ValueError(f"K2 must be upper triangular with a positive diagonal, got {K2.tolist()}")
+            return cls._from_parts(K2, R, t, principal_point)
+        return build
+
 
 _HIERARCHY = ("orthographic", "scaled_orthographic", "weak_perspective", "affine")
 
@@ -234,6 +251,9 @@ class Orthographic(AffineCamera):
     def _from_decomposition(cls, cam: AffineCamera) -> "Orthographic":
         return cls(cam.R, _snapped_t(cam, np.eye(2)))
 
+    def _fields(self) -> dict[str, Any]:
+        return {"R": self.R, "t": self.t, "principal_point": self.x0}
+
     @classmethod
     def examples(cls, rng: np.random.Generator, width: int, height: int) -> list["Orthographic"]:
         """One world unit a pixel: the unit ball is two pixels wide (scale clouds by the image)."""
@@ -266,6 +286,9 @@ class ScaledOrthographic(AffineCamera):
     def k(self) -> float:
         return float(self.K2[0, 0])
 
+    def _fields(self) -> dict[str, Any]:
+        return {"R": self.R, "t": self.t, "k": self.k, "principal_point": self.x0}
+
 
 class WeakPerspective(AffineCamera):
     """Weak perspective camera ``P = diag(ax, ay, 1) [[r1, t1], [r2, t2], [0, 0, 0, 1]]`` (7 dof):
@@ -297,6 +320,10 @@ class WeakPerspective(AffineCamera):
     @property
     def alpha_y(self) -> float:
         return float(self.K2[1, 1])
+
+    def _fields(self) -> dict[str, Any]:
+        return {"R": self.R, "t": self.t, "alpha_x": self.alpha_x, "alpha_y": self.alpha_y,
+                "principal_point": self.x0}
 
     @classmethod
     def from_pinhole(cls, camera: Pinhole, zbar: float) -> "WeakPerspective":

@@ -46,6 +46,19 @@ def apply_linear(A: np.ndarray, X: np.ndarray) -> np.ndarray:
     return c + A[:, -1]
 
 
+def builder_keeping_P(cls):
+    """A ``Camera._builder`` for classes built from a matrix P that they normalise: the
+    constructor, keeping a P already normalised (to rounding) as given, since normalising it again
+    may move its last bits."""
+    def build(P):
+        cam = cls(P)
+        P = _checks.float_matrix(P, "P", cam.P.shape)
+        if not np.array_equal(P, cam.P) and np.allclose(P, cam.P, rtol=1e-14, atol=0.0):
+            object.__setattr__(cam, "P", P)
+        return cam
+    return build
+
+
 class Camera(abc.ABC):
     """Base class of all camera models. Instances are immutable."""
 
@@ -153,6 +166,14 @@ class Camera(abc.ABC):
             (N, world_dim) float64 world points; ``project`` maps them back to (uv, depth).
         """
 
+    def depth_bounds(self, lo: np.ndarray, hi: np.ndarray) -> tuple[float, float]:
+        """Least and greatest depth of the world box [lo, hi] (the ray casters' depth span): the
+        model's depth row (``Model.depth_row``) is affine in X, so its extremes are at corners."""
+        dim = len(lo)
+        corners = np.array(np.meshgrid(*[[lo[k], hi[k]] for k in range(dim)], indexing="ij")).reshape(dim, -1).T
+        dep = apply_linear(self.linear_stage(), corners)[:, self.model.depth_row]
+        return float(dep.min()), float(dep.max())
+
     def ray_stage(self) -> tuple[np.ndarray, np.ndarray]:
         """Matrices ``(Ao, Ad)``, each (world_dim, image_dim + 1), of the viewing rays of models
         whose rays are affine in the pixel: ``origin = Ao @ (uv, 1)``, ``direction = Ad @ (uv, 1)``
@@ -192,3 +213,84 @@ class Camera(abc.ABC):
 
     def _repr_fields(self) -> str:
         return ""
+
+    # --- JSON form ----------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """This camera as a JSON-able dict ``{"model": <class name>, <field>: ...}`` whose fields
+        are its class's constructor arguments as floats, nested lists, strings and bools.
+        ``Camera.from_dict`` rebuilds a camera with bit-identical projections (``json`` writes
+        floats by ``repr``, which round-trips)."""
+        return {"model": type(self).__name__,
+                **{k: Camera._jsonable(v) for k, v in self._fields().items()}}
+
+    def _fields(self) -> dict[str, Any]:
+        """The keyword arguments of ``_builder()`` that rebuild this camera exactly."""
+        raise NotImplementedError(f"{type(self).__name__} has no JSON form (define _fields)")
+
+    @classmethod
+    def _builder(cls) -> Any:
+        """What ``from_dict`` calls with the fields as keywords: the constructor, unless a class
+        keeps state its constructor would recompute with other rounding."""
+        return cls
+
+    @staticmethod
+    def _jsonable(v: Any) -> Any:
+        if isinstance(v, (bool, np.bool_, str)) or v is None:
+            return bool(v) if isinstance(v, np.bool_) else v
+        if isinstance(v, np.ndarray):
+            return v.astype(np.float64).tolist()
+        if isinstance(v, (list, tuple)):
+            return [Camera._jsonable(x) for x in v]
+        return float(v)
+
+    @classmethod
+    def from_dict(cls, d: Any, *, where: str = "camera") -> "Camera":
+        """The camera of a ``to_dict`` dict: the class named by ``d["model"]`` (any class in
+        ``registry.CLASSES``; a subclass of ``cls`` when called on one) built from the other
+        keys. ValueError naming ``where`` and the field for an unknown model, a missing or
+        unknown field, a value of the wrong kind (numbers, lists of numbers, or the string /
+        bool of a string / bool field) or one the constructor rejects."""
+        import inspect
+
+        from .registry import CLASSES
+
+        if not isinstance(d, dict):
+            raise ValueError(f"{where}: a camera is a dict with a 'model' key, got {type(d).__name__}")
+        if "model" not in d:
+            raise ValueError(f"{where}: missing field 'model' (the camera class: {', '.join(CLASSES)})")
+        name = d["model"]
+        sub = CLASSES.get(name) if isinstance(name, str) else None
+        if sub is None:
+            raise ValueError(f"{where}: field 'model': unknown camera model {name!r} "
+                             f"(registered: {', '.join(CLASSES)})")
+        if not issubclass(sub, cls):
+            raise ValueError(f"{where}: field 'model': {name} is not a {cls.__name__}")
+        build = sub._builder()
+        params = {n: p for n, p in inspect.signature(build).parameters.items()
+                  if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+        fields = {k: v for k, v in d.items() if k != "model"}
+        for k in fields:
+            if k not in params:
+                raise ValueError(f"{where}: unknown field {k!r} of {name} (its fields: {', '.join(params)})")
+        for n, p in params.items():
+            if p.default is p.empty and n not in fields:
+                raise ValueError(f"{where}: missing field {n!r} of {name}")
+        for k, v in fields.items():
+            default = params[k].default
+            if isinstance(default, (str, bool)):
+                if type(v) is not type(default):
+                    raise ValueError(f"{where}: field {k!r} of {name} must be a "
+                                     f"{type(default).__name__}, got {v!r}")
+            elif not (v is None and default is None) and not Camera._numeric(v):
+                raise ValueError(f"{where}: field {k!r} of {name} must be a number or a (nested) "
+                                 f"list of numbers, got {v!r}")
+        try:
+            return build(**fields)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"{where}: {name}: {e}") from e
+
+    @staticmethod
+    def _numeric(v: Any) -> bool:
+        if isinstance(v, (list, tuple)):
+            return len(v) > 0 and all(Camera._numeric(x) for x in v)
+        return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from .. import _checks
-from .base import Camera
+from .base import Camera, builder_keeping_P
 
 
 class LineCamera(Camera):
@@ -66,6 +66,11 @@ class LineCamera(Camera):
 
     def matrix(self) -> np.ndarray:
         return self.P.copy()
+
+    def _fields(self) -> dict[str, Any]:
+        return {"P": self.P}
+
+    _builder = classmethod(builder_keeping_P)
 
     @property
     def center(self) -> np.ndarray:

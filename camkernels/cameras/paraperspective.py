@@ -58,6 +58,9 @@ class ParaPerspective(Camera):
         """The pinhole camera being approximated."""
         return Pinhole(self.K, self.R, self.t)
 
+    def _fields(self) -> dict[str, Any]:
+        return {"K": self.K, "R": self.R, "t": self.t, "zbar": self.zbar}
+
     def linear_stage(self) -> np.ndarray:
         """``[R | t]``: camera coordinates (x, y, z)."""
         return np.column_stack([self.R, self.t])

@@ -80,6 +80,72 @@ class Pinhole(Camera):
         return cls(K, R, t)
 
     @classmethod
+    def from_fov(cls, width: Any, height: Any, fov_x: Any = None, fov_y: Any = None, *,
+                 degrees: bool = True, R: Any = None, t: Any = None, C: Any = None) -> "Pinhole":
+        """A camera whose image of ``width`` x ``height`` pixels spans the full field of view
+        ``fov_x`` across and / or ``fov_y`` down (degrees, or radians with ``degrees=False``;
+        one of them alone: square pixels), principal point at the image centre (W/2, H/2), at pose
+        (R, t) or (R, C). A point on the axis images at the centre, one ``fov_x / 2`` off it at
+        the left or right border (u = 0 or W)."""
+        w = _checks.real_scalar(width, "width", positive=True)
+        h = _checks.real_scalar(height, "height", positive=True)
+        deg = _checks.flag(degrees, "degrees")
+
+        def focal(fov: Any, name: str, half: float) -> float | None:
+            if fov is None:
+                return None
+            a = _checks.real_scalar(fov, name)
+            a = np.radians(a) if deg else a
+            if not 0.0 < a < np.pi:
+                raise ValueError(f"{name} must lie in (0, {'180' if deg else 'pi'}), got {fov}")
+            return half / np.tan(0.5 * a)
+
+        fx, fy = focal(fov_x, "fov_x", 0.5 * w), focal(fov_y, "fov_y", 0.5 * h)
+        if fx is None and fy is None:
+            raise ValueError("give fov_x, fov_y or both")
+        fx = fy if fx is None else fx
+        fy = fx if fy is None else fy
+        return cls.from_intrinsics(fx=fx, fy=fy, cx=0.5 * w, cy=0.5 * h, R=R, t=t, C=C)
+
+    @classmethod
+    def from_opengl(cls, projection: Any, view: Any, width: Any, height: Any) -> "Pinhole":
+        """The camera of an OpenGL (Blender, three.js) perspective ``projection`` (4x4, e.g.
+        ``glFrustum`` / ``gluPerspective``: last row (0, 0, -1, 0)) and ``view`` matrix (4x4 world
+        to eye: the camera looks down its -z with y up) over a ``width`` x ``height`` viewport.
+
+        Eye (xe, ye, ze) is our camera (x, y, z) = (xe, -ye, -ze); the NDC square [-1, 1]^2 spans
+        the image (window y up, image rows down), so with P = projection:
+        ``fx = W P00 / 2, skew = -W P01 / 2, cx = W (1 - P02) / 2, fy = H P11 / 2,
+        cy = H (1 + P12) / 2``. Both put pixel centres at half-integers. A view rotation off by
+        up to 1e-6 (float32 matrices) is orthonormalised. ValueError for a non-perspective
+        projection (an orthographic one: use ``ScaledOrthographic``)."""
+        P = _checks.float_matrix(projection, "projection", (4, 4))
+        V = _checks.float_matrix(view, "view", (4, 4))
+        w = _checks.real_scalar(width, "width", positive=True)
+        h = _checks.real_scalar(height, "height", positive=True)
+        if P[3, 0] != 0 or P[3, 1] != 0 or P[3, 3] != 0 or not P[3, 2] < 0:
+            raise ValueError(f"projection must be perspective with last row (0, 0, -w, 0), w > 0, got {P[3].tolist()}")
+        P = P / -P[3, 2]
+        if P[1, 0] != 0 or P[0, 3] != 0 or P[1, 3] != 0:
+            raise ValueError("projection must map the eye's origin to the centre of projection "
+                             f"(P[0, 3] = P[1, 3] = P[1, 0] = 0), got rows {P[:2].tolist()}")
+        if np.abs(V[3] - [0.0, 0.0, 0.0, 1.0]).max() > 1e-9:
+            raise ValueError(f"view must be a rigid motion with last row (0, 0, 0, 1), got {V[3].tolist()}")
+        flip = np.array([1.0, -1.0, -1.0])
+        R = flip[:, None] * V[:3, :3]
+        err = np.abs(R @ R.T - np.eye(3)).max()
+        if 1e-9 < err <= 1e-6 and np.linalg.det(R) > 0:
+            U, _, Wt = np.linalg.svd(R)
+            R = U @ Wt
+        K = np.array([[0.5 * w * P[0, 0], -0.5 * w * P[0, 1], 0.5 * w * (1.0 - P[0, 2])],
+                      [0.0, 0.5 * h * P[1, 1], 0.5 * h * (1.0 + P[1, 2])],
+                      [0.0, 0.0, 1.0]])
+        return cls(K, R, flip * V[:3, 3])
+
+    def _fields(self) -> dict[str, Any]:
+        return {"K": self.K, "R": self.R, "t": self.t}
+
+    @classmethod
     def examples(cls, rng: np.random.Generator, width: int, height: int) -> list["Pinhole"]:
         v = random_view(rng, width, height)
         return [cls.from_intrinsics(fx=v["fx"], fy=v["fy"], cx=v["cx"], cy=v["cy"], skew=v["skew"],

@@ -70,6 +70,9 @@ class ProjectiveCamera(Camera):
     def matrix(self) -> np.ndarray:
         return self.P.copy()
 
+    def _fields(self) -> dict[str, Any]:
+        return {"P": self.P}
+
     @property
     def center(self) -> np.ndarray:
         """Homogeneous centre (4,), see ``geometry.camera_center``."""

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from .. import _checks
-from .base import Camera, random_view
+from .base import Camera, builder_keeping_P, random_view
 
 
 class LinearPushbroom(Camera):
@@ -92,6 +92,11 @@ class LinearPushbroom(Camera):
     def matrix(self) -> np.ndarray:
         """The 3x4 pushbroom matrix, rows 2-3 normalised so that ``w`` is the depth."""
         return self.P.copy()
+
+    def _fields(self) -> dict[str, Any]:
+        return {"P": self.P}
+
+    _builder = classmethod(builder_keeping_P)
 
     def sensor_center(self, u: Any) -> np.ndarray:
         """Sensor centre ``C(u)`` at columns u (N,): (N, 3), ``P C(u) = (u, 0, 0)``."""

@@ -20,11 +20,16 @@ How to add a model (three places; nothing else changes):
    * ``examples(rng, width, height)``: a few cameras of the model that see the unit ball around
      the origin, which the conformance tests (``tests/test_conformance.py``) render.
 
+   A central camera with a lens subclasses ``lens.LensCamera`` instead: it overrides what differs
+   of ``normalised`` / ``distorted`` / ``undistorted`` / ``direction`` (pose, pixels, depth kinds,
+   valid domain and rays come with it) and gives ``example_lens``.
+
 2. **Warp twin**, ``kernels/cameras/<name>.py``: ``Params`` (a ``wp.struct``), ``params(camera)``,
    the ``@wp.func``s ``cam_from_world(p, X)`` and ``img_from_cam(p, c)`` evaluating the numpy
    model's operations in the same order (so CPU, CUDA and numpy agree bit for bit), and
    ``RAYS``: the ray family the ray casters use for its pixels (``_common.STAGE`` for a
    ``ray_stage``, a ``RayFamily`` of its own, or None for pixels that back-project to curves).
+   A lens twin uses ``lens.Lens`` as ``Params`` and composes ``lens.py``'s functions.
 
 3. **one line** in ``MODELS`` below: kind, twin module, numpy classes, and the three
    declarations the host needs: ``raster`` (the rasterizer is exact: straight lines stay
@@ -35,7 +40,7 @@ How to add a model (three places; nothing else changes):
 The point kernels, the rasterizer and the casters are then generated for it, ``camkernels``
 exports its classes, and the conformance suite tests it against the reference (projection,
 back-projection, rays, points, meshes by every method that applies, bad input). Add its row to
-README's model table for users.
+README's model table for users (and, for a COLMAP model, its line in ``camkernels.colmap``).
 """
 
 from __future__ import annotations
@@ -46,7 +51,13 @@ from types import ModuleType
 
 from .affine import AffineCamera, Orthographic, ScaledOrthographic, WeakPerspective
 from .base import Camera
+from .division import DivisionCamera
+from .equirectangular import Equirectangular
+from .eucm import EUCMCamera
+from .fisheye import FisheyeCamera
+from .fov import FOVCamera
 from .line import LineCamera
+from .opencv import OpenCVCamera
 from .paraperspective import ParaPerspective
 from .pinhole import Pinhole
 from .projective import ProjectiveCamera
@@ -102,6 +113,12 @@ MODELS: dict[str, Model] = _table(
     Model("paraperspective",        "paraperspective", (ParaPerspective,),            False, 2, "curves"),
     Model("pushbroom",              "pushbroom",       (LinearPushbroom,),            False, 2, "rays"),
     Model("line",                   "line",            (LineCamera,),                 False, 1, "rays"),
+    Model("opencv",                 "opencv",          (OpenCVCamera,),               False, 2, "rays"),
+    Model("fisheye",                "fisheye",         (FisheyeCamera,),              False, 2, "rays"),
+    Model("fov",                    "fov",             (FOVCamera,),                  False, 2, "rays"),
+    Model("division",               "division",        (DivisionCamera,),             False, 2, "rays"),
+    Model("eucm",                   "eucm",            (EUCMCamera,),                 False, 2, "rays"),
+    Model("equirectangular",        "equirectangular", (Equirectangular,),            False, 2, "rays"),
 )
 
 #: Every registered numpy camera class, by name, in registration order.
