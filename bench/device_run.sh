@@ -13,6 +13,8 @@
 #   memcheck   compute-sanitizer memcheck on a small render of every model;  profile  ncu + memcheck
 #   ab         the headline timings of this tree against a checkout carried in .device/base
 #              (bench/ab.py, interleaved rounds)
+#   lens       the lens models: their tests on cuda:0 (LENS_DEVICES), then 10^8 points and a
+#              10^6-face ray cast through OpenCVCamera and FisheyeCamera against the pinhole
 # Warp's CPU compiler is unpacked too, so the tests compare cpu and cuda:0 in one process.
 set -uo pipefail
 export PYTHONUNBUFFERED=1
@@ -45,8 +47,24 @@ if has ab; then
       --rounds ${AB_ROUNDS:-3} -- $args 2>&1 | grep -v "^Module" | tee -a "$OUT/ab_gpu.txt"
   done
 fi
+if has lens; then
+  t0=$(date +%s)
+  CAMKERNELS_DEVICES=${LENS_DEVICES:-cuda:0} timeout ${LENS_LIMIT:-240} python3 -m pytest -q -p no:cacheprovider \
+    tests/test_lenses.py tests/test_ieee.py tests/test_conformance.py \
+    -k "opencv or fisheye or fov or division or eucm or equirect or lens or ieee or atan or sin or cos or tan" \
+    > "$OUT/tests_lens.txt" 2>&1
+  echo "pytest lens rc=$? in $(( $(date +%s) - t0 )) s" | tee -a "$OUT/tests_lens.txt"
+  grep -E "passed|failed|error" "$OUT/tests_lens.txt" | tail -n 2; grep -E "^FAILED|^ERROR" "$OUT/tests_lens.txt" | head -n 15
+  for c in Pinhole OpenCVCamera FisheyeCamera; do
+    timeout 60 python3 bench/points.py --device cuda:0 --reference-max 0 --repeats 15 --n 100000000 \
+      --width 1920 --height 1080 --baselines none --camera $c 2>&1 | grep -v "^Module" | tee -a "$OUT/lens_gpu.txt"
+    timeout 60 python3 bench/mesh.py --device cuda:0 --repeats 15 --reference-max 0 --faces 1000000 \
+      --width 1920 --height 1080 --methods raycast --camera $c 2>&1 | grep -v "^Module" | tee -a "$OUT/lens_gpu.txt"
+  done
+fi
 if has tests || has points; then
-  suite=tests
+  # the GPU machine has no OpenCV or pycolmap: their cross-checks of the numpy models run here
+  suite="tests --ignore=tests/test_lens_crosscheck.py --ignore=tests/test_io.py"
   has tests || suite="tests/test_points_kernels.py tests/test_points.py"
   # the whole suite (mode "points": only the point tests, for a change to the point kernels alone)
   # on cuda:0 (the cpu device ran it on the build machine), then the

@@ -41,11 +41,14 @@ def height_field(faces: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return V, F
 
 
-def camera(width: int, height: int, offset=(0.0, 0.0, 0.0)) -> ck.Pinhole:
-    """A pinhole 2.6 units in front of the scene's centre, moved with it by ``offset``."""
+def camera(width: int, height: int, offset=(0.0, 0.0, 0.0), model: str = "Pinhole") -> ck.Camera:
+    """A pinhole 2.6 units in front of the scene's centre, moved with it by ``offset``, or a lens
+    camera of ``scenes.lens_cameras`` (its mild distortion) at the same pose and focal length."""
     o = np.asarray(offset, dtype=np.float64)
     R, t = ck.geometry.look_at(np.array([0.0, 0.0, -2.6]) + o, o)
     f = 0.5 * width / np.tan(np.radians(22))
+    if model != "Pinhole":
+        return ck.scenes.lens_cameras(width, height, R, t, f)[model]
     return ck.Pinhole.from_intrinsics(f=f, cx=width / 2, cy=height / 2, R=R, t=t)
 
 
@@ -81,6 +84,8 @@ def main(argv=None) -> int:
                     help="time the numpy reference up to this many pixel x face pairs")
     ap.add_argument("--offset", type=float, nargs=3, default=[0.0, 0.0, 0.0], metavar=("X", "Y", "Z"),
                     help="move the scene and camera by this vector (e.g. UTM-like coordinates)")
+    ap.add_argument("--camera", default="Pinhole", choices=["Pinhole", *ck.scenes.lens_cameras(8, 8, np.eye(3), np.zeros(3), 1.0)],
+                    help="the pinhole, or a lens camera at its pose (ray cast only)")
     ap.add_argument("--json")
     a = ap.parse_args(argv)
 
@@ -91,7 +96,7 @@ def main(argv=None) -> int:
     dev = str(wp.get_device(a.device))
     V, F = load_obj(a.obj) if a.obj else height_field(a.faces)
     V = V + np.array(a.offset)
-    cam = camera(a.width, a.height, a.offset)
+    cam = camera(a.width, a.height, a.offset, a.camera)
     info = {"device": wp.get_device(dev).name, "warp": wp.__version__, "python": sys.version.split()[0],
             "machine": platform.machine(), "date": time.strftime("%Y-%m-%d"), "argv": sys.argv[1:],
             "cpu_threads": _cpu.threads() if dev.startswith("cpu") else None,
@@ -111,7 +116,7 @@ def main(argv=None) -> int:
     for method in [m.strip() for m in a.methods.split(",") if m.strip()]:
         t = timed(lambda: ck.render_mesh(dm, None, cam, a.width, a.height, method=method,
                                          as_numpy=False), a.repeats, a.warmup, sync)
-        report(rows, f"camkernels {method} on {dev} ({len(F)} faces)", pixels, t, unit="px")
+        report(rows, f"camkernels {method} {a.camera} on {dev} ({len(F)} faces)", pixels, t, unit="px")
         if dev.startswith("cuda"):
             gpu_breakdown(rows, lambda: ck.render_mesh(dm, None, cam, a.width, a.height, method=method,
                                                        as_numpy=False))

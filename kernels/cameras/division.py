@@ -3,7 +3,8 @@
 import warp as wp
 
 from ._common import ONE, ZERO, RayFamily, nan64
-from .lens import TWO, Lens, cam_from_world, direction, from_pixel, normalised, params, to_pixel, world_ray
+from .lens import (TWO, Lens, cam_from_world, from_pixel, params, perspective, perspective_direction, to_pixel,
+                   world_ray)
 
 Params = Lens
 __all__ = ["Params", "params", "cam_from_world", "img_from_cam", "RAYS"]
@@ -12,7 +13,7 @@ __all__ = ["Params", "params", "cam_from_world", "img_from_cam", "RAYS"]
 @wp.func
 def img_from_cam(p: Lens, c: wp.vec4d) -> wp.vec3d:
     """(u, v, depth): (a, b) 2 / (1 + sqrt(1 - 4 k r^2)), k = c[0]."""
-    n = normalised(p, c)
+    n = perspective(p, c)
     a = n[0]
     b = n[1]
     r2 = a * a + b * b
@@ -28,7 +29,7 @@ def ray(p: Lens, u: wp.float64, v: wp.float64) -> wp.mat33d:
     den = ONE + kr
     if not (den > ZERO and kr <= ONE):
         return world_ray(p, wp.vec3d(nan64(), nan64(), nan64()))
-    return world_ray(p, direction(p, q[0] / den, q[1] / den))
+    return world_ray(p, perspective_direction(p, q[0] / den, q[1] / den))
 
 
 #: Pixel rays: the closed-form inverse.

@@ -3,7 +3,7 @@
 import warp as wp
 
 from ._common import RayFamily
-from .lens import Lens, cam_from_world, params, poly_img_from_cam, poly_ray
+from .lens import Lens, cam_from_world, equidistant_poly_img, equidistant_poly_ray, params
 
 Params = Lens
 __all__ = ["Params", "params", "cam_from_world", "img_from_cam", "RAYS"]
@@ -11,14 +11,14 @@ __all__ = ["Params", "params", "cam_from_world", "img_from_cam", "RAYS"]
 
 @wp.func
 def img_from_cam(p: Lens, c: wp.vec4d) -> wp.vec3d:
-    """(u, v, depth) through the lens (``lens.poly_img_from_cam``)."""
-    return poly_img_from_cam(p, c)
+    """(u, v, depth) through the lens (``lens.equidistant_poly_img``)."""
+    return equidistant_poly_img(p, c)
 
 
 @wp.func
 def ray(p: Lens, u: wp.float64, v: wp.float64) -> wp.mat33d:
-    """The ray of pixel (u, v): the Newton inverse of the distortion (``lens.poly_ray``)."""
-    return poly_ray(p, u, v)
+    """The ray of pixel (u, v): the Newton inverse of the distortion (``lens.equidistant_poly_ray``)."""
+    return equidistant_poly_ray(p, u, v)
 
 
 #: Pixel rays: the inverse of the lens, per pixel.

@@ -4,7 +4,8 @@ import warp as wp
 
 from . import ieee
 from ._common import ZERO, RayFamily, nan64
-from .lens import HALF, PI, Lens, cam_from_world, direction, from_pixel, normalised, to_pixel, world_ray
+from .lens import (HALF, PI, Lens, cam_from_world, from_pixel, perspective, perspective_direction, to_pixel,
+                   world_ray)
 from .lens import params as lens_params
 
 Params = Lens
@@ -19,7 +20,7 @@ def params(camera) -> Lens:
 @wp.func
 def img_from_cam(p: Lens, c: wp.vec4d) -> wp.vec3d:
     """(u, v, depth): (a, b) scaled by atan(r tan2) / (omega r)."""
-    n = normalised(p, c)
+    n = perspective(p, c)
     a = n[0]
     b = n[1]
     r = wp.sqrt(a * a + b * b)
@@ -40,7 +41,7 @@ def ray(p: Lens, u: wp.float64, v: wp.float64) -> wp.mat33d:
         g = ieee.tan(t) / (p.e1 * rd)
     if not (t < HALF * PI):
         return world_ray(p, wp.vec3d(nan64(), nan64(), nan64()))
-    return world_ray(p, direction(p, q[0] * g, q[1] * g))
+    return world_ray(p, perspective_direction(p, q[0] * g, q[1] * g))
 
 
 #: Pixel rays: the closed-form inverse.

@@ -33,7 +33,6 @@ class Lens:
     e0: wp.float64  # model-specific scalars (e.g. FOV's omega)
     e1: wp.float64
     rho2_max: wp.float64  # the valid domain: rho^2 at most this
-    fisheye: int  # projection: 0 perspective, 1 equidistant angle
     range_depth: int  # depth kind: 0 camera z, 1 distance from the centre
 
 
@@ -46,7 +45,6 @@ def params(camera, e0: float = 0.0, e1: float = 0.0) -> Lens:
     p.c = Coeffs(*camera.coeffs)
     p.e0, p.e1 = e0, e1
     p.rho2_max = camera.rho_max * camera.rho_max
-    p.fisheye = int(camera.projection == "fisheye")
     p.range_depth = int(camera.depth == "range")
     return p
 
@@ -59,33 +57,29 @@ def cam_from_world(p: Lens, X: wp.vec4d) -> wp.vec4d:
 
 # --- projection and pixels --------------------------------------------------------------------------
 @wp.func
-def normalised(p: Lens, c: wp.vec4d) -> wp.vec3d:
-    """(a, b, ok): the projection's normalised coordinates and 1.0 where it images the point."""
+def perspective(p: Lens, c: wp.vec4d) -> wp.vec3d:
+    """(a, b, ok) = ((x, y) / z, 1.0 where z > 0 and a^2 + b^2 <= rho2_max)."""
+    z = c[2]
+    iz = ONE / z
+    a = c[0] * iz
+    b = c[1] * iz
+    ok = z > ZERO and a * a + b * b <= p.rho2_max
+    return wp.vec3d(a, b, wp.where(ok, ONE, ZERO))
+
+
+@wp.func
+def equidistant(p: Lens, c: wp.vec4d) -> wp.vec3d:
+    """(a, b, ok) = (theta (x, y) / r, 1.0 off the backward axis, theta < pi, theta^2 <= rho2_max)."""
     x = c[0]
     y = c[1]
     z = c[2]
-    a = ZERO
-    b = ZERO
-    rho2 = ZERO
-    ok = False
-    if p.fisheye == 0:
-        iz = ONE / z
-        a = x * iz
-        b = y * iz
-        ok = z > ZERO
-        rho2 = a * a + b * b
-    else:
-        r = wp.sqrt(x * x + y * y)
-        th = ieee.atan2(r, z)
-        s = ONE / z
-        if r > ZERO:
-            s = th / r
-        a = x * s
-        b = y * s
-        ok = (r > ZERO or z > ZERO) and th < PI
-        rho2 = th * th
-    ok = ok and rho2 <= p.rho2_max
-    return wp.vec3d(a, b, wp.where(ok, ONE, ZERO))
+    r = wp.sqrt(x * x + y * y)
+    th = ieee.atan2(r, z)
+    s = ONE / z
+    if r > ZERO:
+        s = th / r
+    ok = (r > ZERO or z > ZERO) and th < PI and th * th <= p.rho2_max
+    return wp.vec3d(x * s, y * s, wp.where(ok, ONE, ZERO))
 
 
 @wp.func
@@ -112,13 +106,18 @@ def from_pixel(p: Lens, u: wp.float64, v: wp.float64) -> wp.vec2d:
 
 
 @wp.func
-def direction(p: Lens, a: wp.float64, b: wp.float64) -> wp.vec3d:
-    """Camera-frame direction of normalised (a, b), camera z = 1 or unit length; NaN if none."""
-    if p.fisheye == 0:
-        if p.range_depth == 0:
-            return wp.vec3d(a, b, ONE)
-        n = wp.sqrt((a * a + b * b) + ONE)
-        return wp.vec3d(a / n, b / n, ONE / n)
+def perspective_direction(p: Lens, a: wp.float64, b: wp.float64) -> wp.vec3d:
+    """Camera-frame direction of (a, b) = (x, y) / z: camera z = 1 or unit length."""
+    if p.range_depth == 0:
+        return wp.vec3d(a, b, ONE)
+    n = wp.sqrt((a * a + b * b) + ONE)
+    return wp.vec3d(a / n, b / n, ONE / n)
+
+
+@wp.func
+def equidistant_direction(p: Lens, a: wp.float64, b: wp.float64) -> wp.vec3d:
+    """Camera-frame direction of (a, b) = theta (x, y) / r: unit length, or camera z = 1 (NaN
+    beyond 90 degrees)."""
     th = wp.sqrt(a * a + b * b)
     s = ONE
     if th > ZERO:
@@ -276,16 +275,31 @@ def newton(c: Coeffs, rho2_max: wp.float64, ad: wp.float64, bd: wp.float64) -> w
     return nan
 
 
-# --- the polynomial models' image and rays ------------------------------------------------------------
+# --- the polynomial models' image and rays (one function per projection, so that a kernel holds
+# only its own projection's code) ---------------------------------------------------------------------
 @wp.func
-def poly_img_from_cam(p: Lens, c: wp.vec4d) -> wp.vec3d:
-    n = normalised(p, c)
+def perspective_poly_img(p: Lens, c: wp.vec4d) -> wp.vec3d:
+    n = perspective(p, c)
     d = poly_distort(p.c, n[0], n[1])
     return to_pixel(p, c, n[2] != ZERO, d[0], d[1])
 
 
 @wp.func
-def poly_ray(p: Lens, u: wp.float64, v: wp.float64) -> wp.mat33d:
+def perspective_poly_ray(p: Lens, u: wp.float64, v: wp.float64) -> wp.mat33d:
     q = from_pixel(p, u, v)
     n = newton(p.c, p.rho2_max, q[0], q[1])
-    return world_ray(p, direction(p, n[0], n[1]))
+    return world_ray(p, perspective_direction(p, n[0], n[1]))
+
+
+@wp.func
+def equidistant_poly_img(p: Lens, c: wp.vec4d) -> wp.vec3d:
+    n = equidistant(p, c)
+    d = poly_distort(p.c, n[0], n[1])
+    return to_pixel(p, c, n[2] != ZERO, d[0], d[1])
+
+
+@wp.func
+def equidistant_poly_ray(p: Lens, u: wp.float64, v: wp.float64) -> wp.mat33d:
+    q = from_pixel(p, u, v)
+    n = newton(p.c, p.rho2_max, q[0], q[1])
+    return world_ray(p, equidistant_direction(p, n[0], n[1]))
