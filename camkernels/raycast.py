@@ -9,6 +9,11 @@ again. Elsewhere, and for the line camera's segment meshes, the exact caster doe
 (every candidate tested in float64, Warp's public ``bvh_query_ray``). Both give the same buffers
 bit for bit (the tests run both); the filter is the faster (figures: bench/RESULTS.md).
 
+Lens cameras' pixel rays come from a ray table (``ray_table``): every pixel centre's direction
+in the camera frame, computed once per intrinsics, image size and device by the ray family's
+``table`` kernel (the per-pixel Newton inverse) and kept for the next renders (24 bytes a pixel,
+``RAY_TABLES_KEEP`` tables), so a lens ray cast costs about a pinhole's.
+
 The filtered traversal is C++ that reads Warp's BVH nodes through Warp's own C++ types
 (``kernels/raycast_filtered.cpp``), so ``filter_enabled(device, bvh)`` lets it run only where
 ``RAY_FILTER`` allows it, on a Warp BVH layout it was written for (``FILTER_LAYOUTS``: the
@@ -206,7 +211,7 @@ def _cast(mesh: DeviceMesh, cams: tuple[Camera, ...], args: RenderArgs, cull: bo
         bvh, items = mesh.bvh()
         bvh_id = bvh.id
     rows = mesh.rows()
-    which, params = ray_params(cams, dev)
+    which, params = ray_params(cams, dev, args.width, args.height)
     lo, hi = cams[0].depth_domain
     box = ray_box(mesh)
     span = ray_spans(mesh, cams, args.near, args.far)
@@ -242,18 +247,58 @@ def depth_span(cam: Camera, bounds, near: float, far: float) -> tuple[float, flo
     return max(near, dmin - pad, dlo), min(far, dmax + pad, dhi)
 
 
-def ray_params(cams: tuple[Camera, ...], device: str) -> tuple[str, Any]:
+def ray_params(cams: tuple[Camera, ...], device: str, width: int | None = None,
+               height: int | None = None) -> tuple[str, Any]:
     """(ray family name, Warp array of the cameras' ray parameters), from the cameras' model's
-    twin (``RAYS``); kept on a single camera."""
+    twin (``RAYS``), with the family's ray table of a width x height image where it has one
+    (``ray_table``); kept on a single camera."""
     if len(cams) == 1:
-        return cams[0]._memo(("ray_params", device), lambda: _make_ray_params(cams, device))
-    return _make_ray_params(cams, device)
+        return cams[0]._memo(("ray_params", device, width, height),
+                             lambda: _make_ray_params(cams, device, width, height))
+    return _make_ray_params(cams, device, width, height)
 
 
-def _make_ray_params(cams, device: str) -> tuple[str, Any]:
+def _make_ray_params(cams, device: str, width, height) -> tuple[str, Any]:
     wp = _arrays.warp()
     family = cams[0].model.kernels().RAYS
-    return family.name, wp.array([family.params(c) for c in cams], dtype=family.Params, device=device)
+    params = [family.params(c) for c in cams]
+    if family.table is not None and width is not None:
+        for p in params:
+            p.dirs = ray_table(family, p, width, height, device)
+            p.width = width
+    out = wp.array(params, dtype=family.Params, device=device)
+    out.keep = params  # the parameters hold their ray tables: alive while the array is
+    return family.name, out
+
+
+#: Ray tables kept (``ray_table``), least recently used dropped first: cameras sharing intrinsics
+#: and image size (the images of one COLMAP camera) share one.
+RAY_TABLES_KEEP = 4
+#: The kept ray tables, by (family, device, width, height, intrinsics); oldest first.
+RAY_TABLES: dict = {}
+_TABLE_LOCK = threading.Lock()
+
+
+def ray_table(family, p, width: int, height: int, device: str):
+    """(height * width,) ``wp.vec3d``: the camera-frame ray direction of every pixel centre of a
+    camera of ray family ``family`` with parameters ``p``, by the family's ``table`` kernel (the
+    same numbers its ``ray`` computes per pixel), made once per intrinsics, image size and device
+    and kept (``RAY_TABLES_KEEP``)."""
+    wp = _arrays.warp()
+    key = (family.name, device, width, height, p.fx, p.fy, p.cx, p.cy, p.skew, tuple(p.c), p.e0, p.e1,
+           p.rho2_max, p.range_depth)
+    with _TABLE_LOCK:
+        got = RAY_TABLES.pop(key, None)
+        if got is None:
+            got = wp.empty(width * height, dtype=wp.vec3d, device=device)
+            n = width * height
+            _cpu.run([partial(wp.launch, family.table, dim=b - a, inputs=[p, width, a, got], device=device)
+                      for a, b in _cpu.ranges(n, device, min_work=_cpu.MIN_WORK // 8)], [family.table.module],
+                     device)
+        RAY_TABLES[key] = got
+        while len(RAY_TABLES) > RAY_TABLES_KEEP:
+            RAY_TABLES.pop(next(iter(RAY_TABLES)))
+    return got
 
 
 def ray_spans(mesh: DeviceMesh, cams: tuple[Camera, ...], near: float, far: float):

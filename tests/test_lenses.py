@@ -224,3 +224,25 @@ def test_reference_and_numpy_agree_on_lens_depths():
     b = reference.render_points(X, cam, 64, 48)
     hit = b.index >= 0
     np.testing.assert_array_equal(b.depth[hit], p.depth[b.index[hit]].astype(np.float32))
+
+
+@pytestmark_devices
+@pytest.mark.parametrize("device", DEVICES)
+def test_ray_tables_are_shared_by_intrinsics_and_kept_while_used(device):
+    """Cameras of one lens at other poses share one ray table per image size; a camera whose
+    table left the cache still renders as the reference (its parameters hold their table)."""
+    from camkernels import raycast
+
+    V, F = room()
+    base = STRONG["fisheye 220 deg"]
+    moved = base.with_pose(C=[0.2, -0.1, 0.3])
+    raycast.RAY_TABLES.clear()
+    first = ck.render_mesh(V, F, base, 64, 48, device=device)
+    ck.render_mesh(V, F, moved, 64, 48, device=device)
+    assert len(raycast.RAY_TABLES) == 1
+    for w in range(30, 30 + raycast.RAY_TABLES_KEEP + 1):  # other sizes push the first table out
+        ck.render_mesh(V, F, base.with_pose(C=[0.1, 0, 0]), w, 20, device=device)
+    assert len(raycast.RAY_TABLES) == raycast.RAY_TABLES_KEEP
+    again = ck.render_mesh(V, F, base, 64, 48, device=device)  # kept on the camera: same table
+    assert again.face.tobytes() == first.face.tobytes() and again.depth.tobytes() == first.depth.tobytes()
+    assert_mesh_matches(V, F, moved, 64, 48, device, "raycast")

@@ -43,12 +43,18 @@ class RayFamily:
     """How the ray casters get a model's pixel rays: ``Params`` (a ``wp.struct``), ``params``
     (camera -> Params) and the ``@wp.func`` ``ray(p, u, v) -> mat33d`` whose rows are the origin
     and the direction of pixel (u, v)'s ray (depth grows at rate 1 along it; third row unused).
-    Models that share a family share the casters' kernels."""
+    Models that share a family share the casters' kernels.
+
+    ``table`` (optional): a kernel ``(p, width, t0, dirs)`` writing pixel centre t0 + thread's
+    camera-frame ray direction of a width x (len(dirs) / width) image (row-major), the same numbers ``ray`` computes; the
+    host then hands ``ray`` the table in ``p.dirs`` (``camkernels.raycast.ray_params``) so that a
+    costly inverse runs once per intrinsics and image size, not per pixel and launch."""
 
     name: str
     Params: Any
     params: Callable[[Any], Any]
     ray: Any
+    table: Any = None
 
 
 @wp.struct

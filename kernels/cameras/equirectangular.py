@@ -4,7 +4,7 @@ import warp as wp
 
 from . import ieee
 from ._common import ZERO, RayFamily
-from .lens import Lens, cam_from_world, params, to_pixel, world_ray
+from .lens import Lens, cam_from_world, make_ray, make_table, params, to_pixel
 
 Params = Lens
 __all__ = ["Params", "params", "cam_from_world", "img_from_cam", "RAYS"]
@@ -22,13 +22,14 @@ def img_from_cam(p: Lens, c: wp.vec4d) -> wp.vec3d:
 
 
 @wp.func
-def ray(p: Lens, u: wp.float64, v: wp.float64) -> wp.mat33d:
-    """Unit ray of pixel (u, v)."""
+def pixel_direction(p: Lens, u: wp.float64, v: wp.float64) -> wp.vec3d:
+    """Unit direction of pixel (u, v)."""
     bd = (v - p.cy) / p.fy
     ad = ((u - p.cx) - p.skew * bd) / p.fx
     cb = ieee.cos(bd)
-    return world_ray(p, wp.vec3d(cb * ieee.sin(ad), ieee.sin(bd), cb * ieee.cos(ad)))
+    return wp.vec3d(cb * ieee.sin(ad), ieee.sin(bd), cb * ieee.cos(ad))
 
 
-#: Pixel rays: points of the unit sphere.
-RAYS = RayFamily("equirectangular", Lens, params, ray)
+#: Pixel rays: points of the unit sphere (from the ray table where the host made one).
+ray = make_ray(pixel_direction)
+RAYS = RayFamily("equirectangular", Lens, params, ray, make_table(pixel_direction))

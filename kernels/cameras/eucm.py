@@ -3,7 +3,7 @@
 import warp as wp
 
 from ._common import ONE, ZERO, RayFamily, nan64
-from .lens import TWO, Lens, cam_from_world, from_pixel, to_pixel, world_ray
+from .lens import TWO, Lens, cam_from_world, from_pixel, make_ray, make_table, to_pixel
 from .lens import params as lens_params
 
 Params = Lens
@@ -28,7 +28,7 @@ def img_from_cam(p: Lens, c: wp.vec4d) -> wp.vec3d:
 
 
 @wp.func
-def ray(p: Lens, u: wp.float64, v: wp.float64) -> wp.mat33d:
+def pixel_direction(p: Lens, u: wp.float64, v: wp.float64) -> wp.vec3d:
     """The closed-form inverse, where its root is real and the ray points forward."""
     q = from_pixel(p, u, v)
     a = q[0]
@@ -39,12 +39,13 @@ def ray(p: Lens, u: wp.float64, v: wp.float64) -> wp.mat33d:
     disc = ONE - ((TWO * al - ONE) * be) * r2
     mz = (ONE - (be * (al * al)) * r2) / (al * wp.sqrt(disc) + (ONE - al))
     if not (disc >= ZERO and mz > ZERO):
-        return world_ray(p, wp.vec3d(nan64(), nan64(), nan64()))
+        return wp.vec3d(nan64(), nan64(), nan64())
     if p.range_depth == 0:
-        return world_ray(p, wp.vec3d(a / mz, b / mz, ONE))
+        return wp.vec3d(a / mz, b / mz, ONE)
     n = wp.sqrt((a * a + b * b) + mz * mz)
-    return world_ray(p, wp.vec3d(a / n, b / n, mz / n))
+    return wp.vec3d(a / n, b / n, mz / n)
 
 
-#: Pixel rays: the closed-form inverse.
-RAYS = RayFamily("eucm", Lens, params, ray)
+#: Pixel rays: the closed-form inverse (from the ray table where the host made one).
+ray = make_ray(pixel_direction)
+RAYS = RayFamily("eucm", Lens, params, ray, make_table(pixel_direction))

@@ -3,7 +3,7 @@
 import warp as wp
 
 from ._common import RayFamily
-from .lens import Lens, cam_from_world, equidistant_poly_img, equidistant_poly_ray, params
+from .lens import Lens, cam_from_world, equidistant_poly_dir, equidistant_poly_img, make_ray, make_table, params
 
 Params = Lens
 __all__ = ["Params", "params", "cam_from_world", "img_from_cam", "RAYS"]
@@ -15,11 +15,10 @@ def img_from_cam(p: Lens, c: wp.vec4d) -> wp.vec3d:
     return equidistant_poly_img(p, c)
 
 
-@wp.func
-def ray(p: Lens, u: wp.float64, v: wp.float64) -> wp.mat33d:
-    """The ray of pixel (u, v): the Newton inverse of the distortion (``lens.equidistant_poly_ray``)."""
-    return equidistant_poly_ray(p, u, v)
+#: The ray of pixel (u, v): the Newton inverse of the distortion (``lens.equidistant_poly_dir``),
+#: from the ray table where the host made one.
+ray = make_ray(equidistant_poly_dir)
 
 
 #: Pixel rays: the inverse of the lens, per pixel.
-RAYS = RayFamily("fisheye", Lens, params, ray)
+RAYS = RayFamily("fisheye", Lens, params, ray, make_table(equidistant_poly_dir))

@@ -4,8 +4,8 @@ import warp as wp
 
 from . import ieee
 from ._common import ZERO, RayFamily, nan64
-from .lens import (HALF, PI, Lens, cam_from_world, from_pixel, perspective, perspective_direction, to_pixel,
-                   world_ray)
+from .lens import (HALF, PI, Lens, cam_from_world, from_pixel, make_ray, make_table, perspective,
+                   perspective_direction, to_pixel)
 from .lens import params as lens_params
 
 Params = Lens
@@ -31,7 +31,7 @@ def img_from_cam(p: Lens, c: wp.vec4d) -> wp.vec3d:
 
 
 @wp.func
-def ray(p: Lens, u: wp.float64, v: wp.float64) -> wp.mat33d:
+def pixel_direction(p: Lens, u: wp.float64, v: wp.float64) -> wp.vec3d:
     """The closed-form inverse: r = tan(rd omega) / tan2, for rd omega < pi / 2."""
     q = from_pixel(p, u, v)
     rd = wp.sqrt(q[0] * q[0] + q[1] * q[1])
@@ -40,9 +40,10 @@ def ray(p: Lens, u: wp.float64, v: wp.float64) -> wp.mat33d:
     if rd > ZERO:
         g = ieee.tan(t) / (p.e1 * rd)
     if not (t < HALF * PI):
-        return world_ray(p, wp.vec3d(nan64(), nan64(), nan64()))
-    return world_ray(p, perspective_direction(p, q[0] * g, q[1] * g))
+        return wp.vec3d(nan64(), nan64(), nan64())
+    return perspective_direction(p, q[0] * g, q[1] * g)
 
 
-#: Pixel rays: the closed-form inverse.
-RAYS = RayFamily("fov", Lens, params, ray)
+#: Pixel rays: the closed-form inverse (from the ray table where the host made one).
+ray = make_ray(pixel_direction)
+RAYS = RayFamily("fov", Lens, params, ray, make_table(pixel_direction))

@@ -10,6 +10,8 @@ from camkernels.cameras import lens as L
 from . import ieee
 from ._common import ONE, ZERO, RayFamily, nan64, with_stage
 
+wp.set_module_options({"fuse_fp": False})  # the ray tables' kernels: numpy's operations exactly
+
 Coeffs = wp.types.vector(length=L.N_COEFFS, dtype=wp.float64)
 TWO = wp.constant(wp.float64(2.0))
 HALF = wp.constant(wp.float64(0.5))
@@ -34,6 +36,8 @@ class Lens:
     e1: wp.float64
     rho2_max: wp.float64  # the valid domain: rho^2 at most this
     range_depth: int  # depth kind: 0 camera z, 1 distance from the centre
+    dirs: wp.array(dtype=wp.vec3d)  # the ray table: pixel-centre directions, row-major (or empty)
+    width: int  # the ray table's image width
 
 
 def params(camera, e0: float = 0.0, e1: float = 0.0) -> Lens:
@@ -130,6 +134,31 @@ def equidistant_direction(p: Lens, a: wp.float64, b: wp.float64) -> wp.vec3d:
             return wp.vec3d(nan64(), nan64(), nan64())
         return wp.vec3d(dx / dz, dy / dz, ONE)
     return wp.vec3d(dx, dy, dz)
+
+
+def make_ray(pixel_direction):
+    """The ray family's ``ray(p, u, v)`` for a camera-frame ``pixel_direction(p, u, v)``: read
+    from the ray table where the host gave one (u, v are pixel centres col + 0.5, row + 0.5),
+    else computed."""
+    @wp.func
+    def ray(p: Lens, u: wp.float64, v: wp.float64) -> wp.mat33d:
+        if p.dirs.shape[0] > 0:
+            return world_ray(p, p.dirs[int(v) * p.width + int(u)])
+        return world_ray(p, pixel_direction(p, u, v))
+
+    return ray
+
+
+def make_table(pixel_direction):
+    """The ray family's ``table`` kernel for a camera-frame ``pixel_direction(p, u, v)``."""
+    @wp.kernel(enable_backward=False)
+    def table(p: Lens, width: int, t0: int, dirs: wp.array(dtype=wp.vec3d)):
+        i = t0 + wp.tid()
+        row = i // width
+        col = i - row * width
+        dirs[i] = pixel_direction(p, wp.float64(col) + HALF, wp.float64(row) + HALF)
+
+    return table
 
 
 @wp.func
@@ -285,10 +314,10 @@ def perspective_poly_img(p: Lens, c: wp.vec4d) -> wp.vec3d:
 
 
 @wp.func
-def perspective_poly_ray(p: Lens, u: wp.float64, v: wp.float64) -> wp.mat33d:
+def perspective_poly_dir(p: Lens, u: wp.float64, v: wp.float64) -> wp.vec3d:
     q = from_pixel(p, u, v)
     n = newton(p.c, p.rho2_max, q[0], q[1])
-    return world_ray(p, perspective_direction(p, n[0], n[1]))
+    return perspective_direction(p, n[0], n[1])
 
 
 @wp.func
@@ -299,7 +328,7 @@ def equidistant_poly_img(p: Lens, c: wp.vec4d) -> wp.vec3d:
 
 
 @wp.func
-def equidistant_poly_ray(p: Lens, u: wp.float64, v: wp.float64) -> wp.mat33d:
+def equidistant_poly_dir(p: Lens, u: wp.float64, v: wp.float64) -> wp.vec3d:
     q = from_pixel(p, u, v)
     n = newton(p.c, p.rho2_max, q[0], q[1])
-    return world_ray(p, equidistant_direction(p, n[0], n[1]))
+    return equidistant_direction(p, n[0], n[1])

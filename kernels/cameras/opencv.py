@@ -3,7 +3,7 @@
 import warp as wp
 
 from ._common import RayFamily
-from .lens import Lens, cam_from_world, params, perspective_poly_img, perspective_poly_ray
+from .lens import Lens, cam_from_world, make_ray, make_table, params, perspective_poly_dir, perspective_poly_img
 
 Params = Lens
 __all__ = ["Params", "params", "cam_from_world", "img_from_cam", "RAYS"]
@@ -15,11 +15,10 @@ def img_from_cam(p: Lens, c: wp.vec4d) -> wp.vec3d:
     return perspective_poly_img(p, c)
 
 
-@wp.func
-def ray(p: Lens, u: wp.float64, v: wp.float64) -> wp.mat33d:
-    """The ray of pixel (u, v): the Newton inverse of the distortion (``lens.perspective_poly_ray``)."""
-    return perspective_poly_ray(p, u, v)
+#: The ray of pixel (u, v): the Newton inverse of the distortion (``lens.perspective_poly_dir``),
+#: from the ray table where the host made one.
+ray = make_ray(perspective_poly_dir)
 
 
 #: Pixel rays: the inverse of the lens, per pixel.
-RAYS = RayFamily("opencv", Lens, params, ray)
+RAYS = RayFamily("opencv", Lens, params, ray, make_table(perspective_poly_dir))
