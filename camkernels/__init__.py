@@ -16,6 +16,10 @@ Where to read on (``help(...)``):
   model and the recipe for adding one; ``camkernels.cameras.lens``: the lens layer (distortion,
   valid domain, depth kinds) of the central cameras with a lens. ``camkernels.colmap``: COLMAP's
   camera models by name (``from_colmap``). ``camkernels.geometry``: H&Z geometry of a 3x4 ``P``.
+* ``camkernels.attributes``: per-pixel attributes of mesh buffers (``interpolate``, face values,
+  normals); ``camkernels.io``: camera files (COLMAP, OpenCV, transforms.json, JSON);
+  ``camkernels.writers``: npz, 16-bit PNG depth, colour previews, contact sheets;
+  ``camkernels.views``: camera sets (orbit, Fibonacci sphere, random, look-at) for datasets.
 * ``camkernels.scenes``: the built-in default scene of ``python -m camkernels``, the tests and
   the benchmarks.
 
@@ -25,10 +29,11 @@ its file names mirroring ``camkernels/`` (``kernels/cameras/<model>.py`` is the 
 ``camkernels/cameras/<model>.py``).
 """
 
-from . import colmap, conventions, geometry, reference, scenes
+from . import attributes, colmap, conventions, geometry, reference, scenes, views, writers
 from . import cameras
 from .cameras import *  # noqa: F401,F403  every registered camera class
 from .cameras import Camera
+from .attributes import interpolate
 from .colmap import from_colmap
 from . import io
 from .mesh import DeviceMesh, prepare_mesh, render_mesh
@@ -39,5 +44,5 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Camera", *cameras.CLASSES,
-    "from_colmap", "colmap", "io", "project_points", "render_points", "prepare_points", "DevicePoints", "render_mesh", "prepare_mesh", "DeviceMesh", "Projection", "PointBuffers", "MeshBuffers", "geometry", "conventions", "reference", "scenes",
+    "from_colmap", "colmap", "io", "interpolate", "attributes", "writers", "views", "project_points", "render_points", "prepare_points", "DevicePoints", "render_mesh", "prepare_mesh", "DeviceMesh", "Projection", "PointBuffers", "MeshBuffers", "geometry", "conventions", "reference", "scenes",
 ]

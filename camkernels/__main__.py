@@ -1,27 +1,32 @@
-"""``python -m camkernels``: render the built-in default scene (a point cloud and a torus mesh)
-through every camera model with the Warp kernels and print a summary (points drawn, pixels
-covered, depth range, time), checking the buffers against the numpy reference. Exits 1 if any
-differ."""
+"""``camkernels`` (or ``python -m camkernels``): render the built-in default scene (a point cloud
+and a torus mesh) through every camera model with the Warp kernels and print a summary (points
+drawn, pixels covered, depth range, time), checking the buffers against the numpy reference.
+With ``--out DIR``: also write each model's mesh depth, face-id and normal previews and its point
+depth preview (PNG), ``contact_sheet.png`` (every model side by side) and ``summary.json``.
+Exits 1 if any buffers differ from the reference."""
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import time
 
 import numpy as np
 
-from . import _arrays
+from . import _arrays, attributes, writers
 from . import mesh as _mesh
 from . import points as _points
 from . import reference, scenes
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m camkernels", description=__doc__)
+    ap = argparse.ArgumentParser(prog="camkernels", description=__doc__)
     ap.add_argument("--width", type=int, default=320)
     ap.add_argument("--height", type=int, default=240)
     ap.add_argument("--points", type=int, default=200_000, help="size of the default cloud")
     ap.add_argument("--device", default="cpu", help="Warp device, e.g. cpu or cuda:0")
+    ap.add_argument("--out", help="folder for the previews, contact sheet and summary (made if missing)")
     args = ap.parse_args(argv)
     try:
         args.device = _arrays.resolve_device(args.device, None)
@@ -40,6 +45,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'model':30s} {'drawn':>8s} {'pixels':>8s} {'depth range':>17s} {'ms':>7s} {'ms k=4':>7s}"
           f" {'= ref':>6s} | {'mesh':>7s} {'px':>7s} {'ms':>7s} {'= ref':>6s}")
     bad = 0
+    sheet: dict = {}
+    summary: dict = {"device": args.device, "width": args.width, "height": args.height, "models": {}}
+    if args.out:
+        os.makedirs(args.out, exist_ok=True)
     for name, cam in cams.items():
         line = cam.image_dim == 1
         pts = pts2 if line else pts3
@@ -71,10 +80,36 @@ def main(argv: list[str] | None = None) -> int:
               f" {1e3 * (t2 - t1):7.1f} {'yes' if same else 'NO':>6s} | {method:>7s}"
               f" {int((mres.face >= 0).sum()):7d} {1e3 * (t4 - t3):7.1f} {'yes' if msame else 'NO':>6s}")
         del res4
+        summary["models"][name] = {"points_drawn": drawn, "point_pixels": int(filled.sum()), "mesh_method": method,
+                                   "mesh_pixels": int((mres.face >= 0).sum()), "points_match_reference": bool(same),
+                                   "mesh_matches_reference": bool(msame)}
+        if args.out and not line:
+            sheet.update(_previews(args.out, name, cam, res, mres, V, F))
     print("Orthographic is the theory's unscaled camera (one world unit = one pixel), so the unit-size "
           "scene covers a few pixels; ScaledOrthographic and the others frame it.")
+    if args.out:
+        writers.contact_sheet(sheet, os.path.join(args.out, "contact_sheet.png"), columns=4)
+        with open(os.path.join(args.out, "summary.json"), "w") as f:
+            json.dump(summary, f, indent=1)
+        print(f"wrote {len(sheet)} previews, contact_sheet.png and summary.json to {args.out}")
     return 1 if bad else 0
 
 
-if __name__ == "__main__":
+def _previews(out: str, name: str, cam, points, mesh, V, F) -> dict:
+    """Write one model's previews (point depth; mesh depth, face ids, normals); return the
+    contact sheet's tiles."""
+    stem = os.path.join(out, name.replace("(", "_").replace(")", "").replace(" ", "_"))
+    tiles = {f"{name} points": writers.preview_depth(points.depth, f"{stem}_points_depth.png"),
+             f"{name} mesh": writers.preview_depth(mesh.depth, f"{stem}_mesh_depth.png")}
+    writers.preview_ids(mesh.face, f"{stem}_mesh_faces.png")
+    writers.preview_normals(attributes.normals(mesh, V, F, cam), f"{stem}_mesh_normals.png")
+    return tiles
+
+
+def cli() -> None:
+    """The ``camkernels`` console script."""
     raise SystemExit(main())
+
+
+if __name__ == "__main__":
+    cli()

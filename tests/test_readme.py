@@ -82,3 +82,29 @@ def test_main_job_names_a_bad_device(capsys):
     with pytest.raises(SystemExit) as e:
         main(["--device", "gpu:7"])
     assert e.value.code == 2 and "device must be a Warp device" in capsys.readouterr().err
+
+
+def test_main_job_writes_previews_contact_sheet_and_summary(tmp_path, capsys):
+    """``--out``: each 2D model's previews, the contact sheet of all of them and a summary that
+    agrees with the printed checks; the console script ``camkernels`` runs the same job."""
+    import json
+
+    from PIL import Image
+
+    if "cpu" not in DEVICES:
+        pytest.skip("the cpu device is not under test (CAMKERNELS_DEVICES, or no CPU compiler)")
+    assert main(["--width", "40", "--height", "30", "--points", "2000", "--out", str(tmp_path / "demo")]) == 0
+    out = tmp_path / "demo"
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary["models"]) == set(ck.scenes.default_cameras(8, 8))
+    assert all(m["points_match_reference"] and m["mesh_matches_reference"] for m in summary["models"].values())
+    two_d = [n for n, c in ck.scenes.default_cameras(8, 8).items() if c.image_dim == 2]
+    for name in two_d:
+        stem = name.replace("(", "_").replace(")", "").replace(" ", "_")
+        for kind in ("points_depth", "mesh_depth", "mesh_faces", "mesh_normals"):
+            im = Image.open(out / f"{stem}_{kind}.png")
+            assert im.size == (40, 30) and im.mode == "RGB"
+    sheet = Image.open(out / "contact_sheet.png")
+    assert sheet.size[0] == 4 * 40 and sheet.size[1] > 2 * len(two_d) // 4 * 30
+    scripts = re.search(r"^\[project\.scripts\]\n(.*?)(?=^\[)", (ROOT / "pyproject.toml").read_text(), re.S | re.M)
+    assert scripts and 'camkernels = "camkernels.__main__:cli"' in scripts.group(1)
