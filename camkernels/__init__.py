@@ -20,6 +20,8 @@ Where to read on (``help(...)``):
   normals); ``camkernels.io``: camera files (COLMAP, OpenCV, transforms.json, JSON);
   ``camkernels.writers``: npz, 16-bit PNG depth, colour previews, contact sheets;
   ``camkernels.views``: camera sets (orbit, Fibonacci sphere, random, look-at) for datasets.
+* ``camkernels.Scene`` (``camkernels.scene``): several objects with poses and ids, rendered with
+  an instance buffer, and BOP-style per-object masks and statistics.
 * ``camkernels.scenes``: the built-in default scene of ``python -m camkernels``, the tests and
   the benchmarks.
 
@@ -29,7 +31,7 @@ its file names mirroring ``camkernels/`` (``kernels/cameras/<model>.py`` is the 
 ``camkernels/cameras/<model>.py``).
 """
 
-from . import attributes, colmap, conventions, geometry, reference, scenes, views, writers
+from . import attributes, bop, colmap, conventions, geometry, reference, scenes, views, writers
 from . import cameras
 from .cameras import *  # noqa: F401,F403  every registered camera class
 from .cameras import Camera
@@ -37,6 +39,7 @@ from .attributes import interpolate
 from .colmap import from_colmap
 from . import io
 from .mesh import DeviceMesh, prepare_mesh, render_mesh
+from .scene import ObjectInfo, Scene, SceneBuffers
 from .points import DevicePoints, prepare_points, project_points, render_points
 from .results import MeshBuffers, PointBuffers, Projection
 
@@ -44,5 +47,5 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Camera", *cameras.CLASSES,
-    "from_colmap", "colmap", "io", "interpolate", "attributes", "writers", "views", "project_points", "render_points", "prepare_points", "DevicePoints", "render_mesh", "prepare_mesh", "DeviceMesh", "Projection", "PointBuffers", "MeshBuffers", "geometry", "conventions", "reference", "scenes",
+    "from_colmap", "colmap", "io", "interpolate", "attributes", "writers", "views", "Scene", "SceneBuffers", "ObjectInfo", "bop", "project_points", "render_points", "prepare_points", "DevicePoints", "render_mesh", "prepare_mesh", "DeviceMesh", "Projection", "PointBuffers", "MeshBuffers", "geometry", "conventions", "reference", "scenes",
 ]

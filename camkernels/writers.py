@@ -5,6 +5,7 @@
   ``np.load``.
 * ``write_depth_png(path, depth, depth_scale)`` / ``read_depth_png(path, depth_scale)``: 16-bit
   depth PNGs in BOP's convention, ``depth = value * depth_scale``, 0 for empty.
+* ``write_mask_png(path, mask)``: a bool mask as an 8-bit PNG (255 inside); ``write_json``.
 * ``preview_depth`` / ``preview_normals`` / ``preview_ids``: (H, W, 3) uint8 RGB previews (empty
   pixels black), written as PNG when a path is given.
 * ``contact_sheet(images, path, columns)``: labelled tiles of previews on one sheet.
@@ -31,7 +32,7 @@ import numpy as np
 from .results import MeshBuffers, PointBuffers
 
 __all__ = [
-    "write_npz", "write_depth_png", "read_depth_png",
+    "write_npz", "write_depth_png", "read_depth_png", "write_mask_png", "write_json",
     "preview_depth", "preview_normals", "preview_ids", "contact_sheet",
 ]
 
@@ -152,6 +153,22 @@ def write_npz(path: Any, buffers: PointBuffers | MeshBuffers, **extra: Any) -> N
 
 
 # === depth PNG ====================================================================================
+def write_json(path: Any, doc: Any) -> None:
+    """A JSON document (indented), written atomically."""
+    import json
+
+    text = json.dumps(doc, indent=2).encode()
+    _write_atomic(_checked_path(path), lambda f: f.write(text))
+
+
+def write_mask_png(path: Any, mask: Any) -> None:
+    """An (H, W) boolean mask as an 8-bit PNG, 255 inside, 0 outside (BOP's masks)."""
+    m = np.asarray(mask)
+    if m.ndim != 2 or m.dtype != np.bool_:
+        raise ValueError(f"mask must be an (H, W) bool array, got {m.dtype} {m.shape}")
+    _save_png(_checked_path(path), (m * np.uint8(255)).astype(np.uint8))
+
+
 def _depth_scale(depth_scale: Any) -> float:
     try:
         s = float(depth_scale)
