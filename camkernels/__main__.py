@@ -3,7 +3,13 @@ and a torus mesh) through every camera model with the Warp kernels and print a s
 drawn, pixels covered, depth range, time), checking the buffers against the numpy reference.
 With ``--out DIR``: also write each model's mesh depth, face-id and normal previews and its point
 depth preview (PNG), ``contact_sheet.png`` (every model side by side) and ``summary.json``.
-Exits 1 if any buffers differ from the reference."""
+Exits 1 if any buffers differ from the reference.
+
+``camkernels views MESH... (--orbit N | --sphere N) --out DIR``: a dataset of one scene (the
+meshes as objects, GLB / glTF / OBJ / PLY through trimesh) seen by N pinhole views around it:
+per view the buffers (``--format npz``), depth and instance previews (``png``) or a BOP scene
+folder (``bop``), and the cameras as a COLMAP model (``DIR/colmap``) and ``transforms.json``.
+Bad files or arguments: one line on stderr, exit status 2 (``--debug`` for the traceback)."""
 
 from __future__ import annotations
 
@@ -21,7 +27,13 @@ from . import reference, scenes
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="camkernels", description=__doc__)
+    import sys
+
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["views"]:
+        return views_main(argv[1:])
+    ap = argparse.ArgumentParser(prog="camkernels", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--width", type=int, default=320)
     ap.add_argument("--height", type=int, default=240)
     ap.add_argument("--points", type=int, default=200_000, help="size of the default cloud")
@@ -104,6 +116,87 @@ def _previews(out: str, name: str, cam, points, mesh, V, F) -> dict:
     writers.preview_ids(mesh.face, f"{stem}_mesh_faces.png")
     writers.preview_normals(attributes.normals(mesh, V, F, cam), f"{stem}_mesh_normals.png")
     return tiles
+
+
+def views_main(argv: list[str]) -> int:
+    """``camkernels views``: see the module docstring."""
+    import sys
+
+    ap = argparse.ArgumentParser(prog="camkernels views", description="A dataset of one scene in N views.")
+    ap.add_argument("meshes", nargs="+", help="mesh or scene files (trimesh: OBJ, PLY, STL, GLB, glTF, ...)")
+    how = ap.add_mutually_exclusive_group(required=True)
+    how.add_argument("--orbit", type=int, help="N views on a circle 20 degrees above the scene")
+    how.add_argument("--sphere", type=int, help="N views on a Fibonacci sphere")
+    ap.add_argument("--out", required=True, help="output folder (made if missing)")
+    ap.add_argument("--format", choices=["npz", "png", "bop"], default="npz")
+    ap.add_argument("--width", type=int, default=640)
+    ap.add_argument("--height", type=int, default=480)
+    ap.add_argument("--fov", type=float, default=50.0, help="horizontal field of view, degrees")
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    args = ap.parse_args(argv)
+    try:
+        written = _views(args)
+    except (OSError, ValueError, TypeError) as e:
+        if args.debug:
+            raise
+        print(f"camkernels views: error: {e}", file=sys.stderr)
+        return 2
+    print(f"wrote {written} views to {args.out}")
+    return 0
+
+
+def _views(args) -> int:
+    import trimesh
+
+    from . import bop, io, views
+    from .cameras.pinhole import Pinhole
+    from .scene import Scene
+
+    dev = _arrays.resolve_device(args.device, None)
+    if args.width < 1 or args.height < 1:
+        raise ValueError(f"--width and --height must be positive, got {args.width}x{args.height}")
+    scene = Scene(device=dev)
+    for path in args.meshes:
+        if not os.path.isfile(path):
+            raise FileNotFoundError(f"no such mesh file: {path!r}")
+        try:
+            loaded = trimesh.load(path)
+        except Exception as e:  # trimesh raises many kinds for a malformed file
+            raise ValueError(f"{path}: not a mesh trimesh can read ({type(e).__name__}: {e})") from None
+        part = Scene.from_trimesh(loaded)
+        if not part.ids:
+            raise ValueError(f"{path}: holds no triangles")
+        for i in part.ids:  # each node of each file an object of the one scene
+            V, F, T, _ = part.object(i)
+            scene.add(V, F, pose=T, category=os.path.basename(path))
+    V, _, _ = scene.world_mesh()
+    lo, hi = V.min(0), V.max(0)
+    centre, size = (lo + hi) / 2, float(np.linalg.norm(hi - lo))
+    n = args.orbit if args.orbit is not None else args.sphere
+    if n is None or n < 1:
+        raise ValueError(f"--orbit / --sphere takes a positive count, got {n}")
+    radius = 0.75 * size / np.tan(np.radians(args.fov) / 2)  # the scene fills about half the view
+    poses = (views.orbit(n, radius, target=centre) if args.orbit is not None else views.sphere(n, radius, target=centre))
+    f = 0.5 * args.width / np.tan(np.radians(args.fov) / 2)
+    cams = views.posed(Pinhole.from_intrinsics(f=f, cx=args.width / 2, cy=args.height / 2), poses)
+    os.makedirs(args.out, exist_ok=True)
+    names = {f"{k:06d}.png": c for k, c in enumerate(cams)}
+    if args.format == "bop":
+        bop.write_bop(args.out, scene, cams, args.width, args.height)
+    else:
+        for name, cam in names.items():
+            b = scene.render(cam, args.width, args.height)
+            stem = os.path.join(args.out, name[:-4])
+            if args.format == "npz":
+                writers.write_npz(stem + ".npz", b.mesh, instance=b.instance)
+            else:
+                writers.preview_depth(b.depth, stem + "_depth.png")
+                writers.preview_ids(b.instance, stem + "_instance.png")
+    io.write_colmap(os.path.join(args.out, "colmap"), io.Reconstruction.from_cameras(names, (args.width, args.height)),
+                    overwrite=True)
+    io.write_transforms(os.path.join(args.out, "transforms.json"), names, (args.width, args.height))
+    return len(cams)
 
 
 def cli() -> None:

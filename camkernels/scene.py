@@ -126,7 +126,13 @@ class Scene:
         self._merged = None
 
     def pose(self, obj_id: int) -> np.ndarray:
+        """Object ``obj_id``'s pose (object to world, 4x4)."""
         return self._object(obj_id)["pose"].copy()
+
+    def object(self, obj_id: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, str | None]:
+        """Object ``obj_id`` as (vertices in its frame, faces, pose, category)."""
+        o = self._object(obj_id)
+        return o["V"].copy(), o["F"].copy(), o["pose"].copy(), o["category"]
 
     @property
     def ids(self) -> list[int]:
