@@ -5,6 +5,7 @@
   ``np.load``.
 * ``write_depth_png(path, depth, depth_scale)`` / ``read_depth_png(path, depth_scale)``: 16-bit
   depth PNGs in BOP's convention, ``depth = value * depth_scale``, 0 for empty.
+* ``write_depth_tiff(path, depth)`` / ``read_depth_tiff(path)``: float32 depth, bit for bit.
 * ``write_mask_png(path, mask)``: a bool mask as an 8-bit PNG (255 inside); ``write_json``.
 * ``preview_depth`` / ``preview_normals`` / ``preview_ids``: (H, W, 3) uint8 RGB previews (empty
   pixels black), written as PNG when a path is given.
@@ -32,7 +33,7 @@ import numpy as np
 from .results import MeshBuffers, PointBuffers
 
 __all__ = [
-    "write_npz", "write_depth_png", "read_depth_png", "write_mask_png", "write_json",
+    "write_npz", "write_depth_png", "read_depth_png", "write_mask_png", "write_json", "write_depth_tiff", "read_depth_tiff",
     "preview_depth", "preview_normals", "preview_ids", "contact_sheet",
 ]
 
@@ -153,6 +154,28 @@ def write_npz(path: Any, buffers: PointBuffers | MeshBuffers, **extra: Any) -> N
 
 
 # === depth PNG ====================================================================================
+def write_depth_tiff(path: Any, depth: Any) -> None:
+    """An (H, W) depth as a float32 TIFF, bit for bit (+inf where empty)."""
+    d = np.asarray(_numpy(depth))
+    if d.ndim != 2 or d.dtype.kind != "f":
+        raise ValueError(f"depth must be an (H, W) float array, got {d.dtype} {d.shape}")
+    from PIL import Image
+
+    image = Image.fromarray(np.ascontiguousarray(d, dtype=np.float32), mode="F")
+    _write_atomic(_checked_path(path), lambda f: image.save(f, format="TIFF"))
+
+
+def read_depth_tiff(path: Any) -> np.ndarray:
+    """The float32 depth of ``write_depth_tiff``; ValueError for a TIFF that is not one channel
+    of float32."""
+    from PIL import Image
+
+    with Image.open(_checked_path(path)) as im:
+        if im.mode != "F":
+            raise ValueError(f"{path}: not a float32 depth TIFF (mode {im.mode!r})")
+        return np.array(im, dtype=np.float32)
+
+
 def write_json(path: Any, doc: Any) -> None:
     """A JSON document (indented), written atomically."""
     import json

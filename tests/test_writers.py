@@ -284,3 +284,20 @@ def test_failed_write_leaves_no_temp_file(tmp_path, monkeypatch, mesh_buffers):
     with pytest.raises(OSError, match="disk full"):
         writers.write_npz(tmp_path / "b.npz", mesh_buffers)
     assert listing(tmp_path) == ["keep.png"]
+
+
+def test_float_depth_tiff_round_trips_bit_for_bit(tmp_path):
+    rng = np.random.default_rng(4)
+    depth = rng.uniform(0.1, 1e4, (9, 11)).astype(np.float32)
+    depth[2, 3] = np.inf
+    depth[0, 0] = np.float32(np.nextafter(np.float32(1), np.float32(2)))
+    writers.write_depth_tiff(tmp_path / "d.tiff", depth)
+    back = writers.read_depth_tiff(tmp_path / "d.tiff")
+    assert back.dtype == np.float32 and back.tobytes() == depth.tobytes()
+    with pytest.raises(ValueError, match="depth"):
+        writers.write_depth_tiff(tmp_path / "e.tiff", np.zeros((2, 2, 2), np.float32))
+    writers.write_mask_png(tmp_path / "m.png", depth > 100)
+    with pytest.raises(ValueError, match="not a float32 depth TIFF"):
+        writers.read_depth_tiff(tmp_path / "m.png")
+    with pytest.raises(FileNotFoundError):
+        writers.write_depth_tiff(tmp_path / "missing" / "d.tiff", depth)
