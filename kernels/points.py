@@ -7,7 +7,6 @@ the carried key and passes the larger on. The final contents do not depend on th
 atomics, so every device gives the same buffers.
 """
 
-import numpy as np
 import warp as wp
 
 from camkernels.cameras.registry import MODELS

@@ -8,7 +8,7 @@ import warp as wp
 from camkernels.cameras import lens as L
 
 from . import ieee
-from ._common import ONE, ZERO, RayFamily, nan64, with_stage
+from ._common import ONE, ZERO, nan64, with_stage
 
 wp.set_module_options({"fuse_fp": False})  # the ray tables' kernels: numpy's operations exactly
 
